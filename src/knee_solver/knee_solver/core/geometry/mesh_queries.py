@@ -1,0 +1,156 @@
+"""Point queries against closed triangle meshes, in plain NumPy.
+
+Data form
+---------
+- ``vertices``: (n_vertices, 3) float64, m.
+- ``faces``: (n_faces, 3) int64, counter-clockwise seen from outside.
+- ``points_m``: (n_points, 3) float64, m.
+
+These are the slow, exact references used to validate specimens (an
+attachment point must not lie deep inside its bone) and by tests of faster
+kernels. They need no spatial index (trimesh's proximity and containment
+queries need ``rtree``, which the project does not depend on). Cost is
+O(n_points * n_faces) in memory chunks, fine for hundreds of points
+against meshes of a few thousand faces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_CHUNK_ELEMENTS = 2_000_000   # points x faces evaluated per block
+
+
+def _as_points(points_m: np.ndarray) -> np.ndarray:
+    points = np.ascontiguousarray(points_m, dtype=np.float64)
+    if points.ndim == 1:
+        points = points.reshape(1, 3)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"points_m must have shape (n, 3), got {points.shape}")
+    return points
+
+
+def winding_number(vertices: np.ndarray, faces: np.ndarray,
+                   points_m: np.ndarray) -> np.ndarray:
+    """Generalised winding number of a closed mesh about each point.
+
+    Sum of the signed solid angles of the triangles (Van Oosterom and
+    Strackee 1983) divided by 4 pi: about 1 inside, 0 outside, robust to
+    small gaps.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float64, m
+    faces : (n_faces, 3) int64
+    points_m : (n_points, 3) float64, m
+
+    Returns
+    -------
+    (n_points,) float64, dimensionless
+    """
+    points = _as_points(points_m)
+    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]
+    out = np.empty(len(points))
+    step = max(1, _CHUNK_ELEMENTS // max(1, len(tri)))
+    for start in range(0, len(points), step):
+        p = points[start:start + step, None, None, :]
+        r = tri[None, :, :, :] - p                      # (m, f, 3, 3)
+        n = np.linalg.norm(r, axis=-1)                  # (m, f, 3)
+        a, b, c = r[..., 0, :], r[..., 1, :], r[..., 2, :]
+        la, lb, lc = n[..., 0], n[..., 1], n[..., 2]
+        det = np.einsum("mfi,mfi->mf", a, np.cross(b, c))
+        den = (la * lb * lc + np.einsum("mfi,mfi->mf", a, b) * lc
+               + np.einsum("mfi,mfi->mf", b, c) * la
+               + np.einsum("mfi,mfi->mf", c, a) * lb)
+        out[start:start + step] = 2.0 * np.arctan2(det, den).sum(axis=1)
+    return out / (4.0 * np.pi)
+
+
+def closest_points(vertices: np.ndarray, faces: np.ndarray,
+                   points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Closest point on the mesh surface to each query point.
+
+    Exact point-triangle distance (Eberly's region classification) over
+    every triangle.
+
+    Returns
+    -------
+    closest_m : (n_points, 3) float64, m
+    distance_m : (n_points,) float64, m, unsigned
+    """
+    points = _as_points(points_m)
+    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]
+    closest = np.empty_like(points)
+    dist = np.empty(len(points))
+    step = max(1, _CHUNK_ELEMENTS // max(1, len(tri)))
+    for start in range(0, len(points), step):
+        p = points[start:start + step, None, :]
+        q = _closest_on_triangles(tri[None, :, 0, :], tri[None, :, 1, :],
+                                  tri[None, :, 2, :], p)
+        d2 = np.einsum("mfi,mfi->mf", q - p, q - p)
+        best = np.argmin(d2, axis=1)
+        rows = np.arange(len(best))
+        closest[start:start + step] = q[rows, best]
+        dist[start:start + step] = np.sqrt(d2[rows, best])
+    return closest, dist
+
+
+def _closest_on_triangles(a, b, c, p):
+    """Closest point on triangles (a, b, c) to p, broadcast over leading axes."""
+    ab = b - a
+    ac = c - a
+    ap = p - a
+    d1 = np.einsum("...i,...i->...", ab, ap)
+    d2 = np.einsum("...i,...i->...", ac, ap)
+    bp = p - b
+    d3 = np.einsum("...i,...i->...", ab, bp)
+    d4 = np.einsum("...i,...i->...", ac, bp)
+    cp = p - c
+    d5 = np.einsum("...i,...i->...", ab, cp)
+    d6 = np.einsum("...i,...i->...", ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = 1.0 / (va + vb + vc)
+        v_in = vb * denom
+        w_in = vc * denom
+        t_ab = d1 / (d1 - d3)
+        t_ac = d2 / (d2 - d6)
+        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+    result = a + v_in[..., None] * ab + w_in[..., None] * ac
+    # Edge and vertex regions, assigned from the least to the most specific.
+    on_bc = (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)
+    result = np.where(on_bc[..., None], b + t_bc[..., None] * (c - b), result)
+    on_ac = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+    result = np.where(on_ac[..., None], a + t_ac[..., None] * ac, result)
+    on_ab = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+    result = np.where(on_ab[..., None], a + t_ab[..., None] * ab, result)
+    at_c = (d6 >= 0) & (d5 <= d6)
+    result = np.where(at_c[..., None], np.broadcast_to(c, result.shape), result)
+    at_b = (d3 >= 0) & (d4 <= d3)
+    result = np.where(at_b[..., None], np.broadcast_to(b, result.shape), result)
+    at_a = (d1 <= 0) & (d2 <= 0)
+    result = np.where(at_a[..., None], np.broadcast_to(a, result.shape), result)
+    return result
+
+
+def signed_distance_m(vertices: np.ndarray, faces: np.ndarray,
+                      points_m: np.ndarray) -> np.ndarray:
+    """Signed distance from each point to a closed mesh, positive inside.
+
+    Same sign convention as ``trimesh.proximity.signed_distance``.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float64, m
+    faces : (n_faces, 3) int64
+    points_m : (n_points, 3) float64, m
+
+    Returns
+    -------
+    (n_points,) float64, m
+    """
+    _, dist = closest_points(vertices, faces, points_m)
+    inside = winding_number(vertices, faces, points_m) > 0.5
+    return np.where(inside, dist, -dist)
