@@ -1,0 +1,14 @@
+"""The core modules must not pull in ROS."""
+
+import subprocess
+import sys
+
+
+def test_core_imports_without_rclpy():
+    code = (
+        "import sys\n"
+        "import calibration.core.annealing, calibration.core.calibrate\n"
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'knee_msgs', 'knee_solver')]\n"
+        "assert not bad, bad\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
