@@ -1,0 +1,1 @@
+"""rclpy nodes: the recorder and the player."""
