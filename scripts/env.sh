@@ -1,0 +1,17 @@
+# Source this file (bash or zsh) to use kneesim's environment in a shell:
+#   source scripts/env.sh
+# It activates the project venv (where the ROS 2 Jazzy wheels and our `ros2`
+# command live) and the colcon install space. Run scripts/setup.sh first.
+_kneesim_root="$(cd "$(dirname "${BASH_SOURCE[0]:-${(%):-%x}}")/.." && pwd)"
+if [ ! -f "$_kneesim_root/install/setup.sh" ]; then
+  echo "kneesim: not set up yet; run $_kneesim_root/scripts/setup.sh" >&2
+  return 1 2>/dev/null || exit 1
+fi
+export VIRTUAL_ENV="$_kneesim_root/.venv"
+case ":$PATH:" in *":$VIRTUAL_ENV/bin:"*) ;; *) export PATH="$VIRTUAL_ENV/bin:$PATH" ;; esac
+# The venv is the ament prefix of the ROS 2 wheels; the install space overlays it.
+case ":${AMENT_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *) export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;; esac
+case ":${CMAKE_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *) export CMAKE_PREFIX_PATH="$VIRTUAL_ENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}" ;; esac
+COLCON_CURRENT_PREFIX="$_kneesim_root/install" . "$_kneesim_root/install/setup.sh"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+unset _kneesim_root

@@ -1,0 +1,2 @@
+std_msgs/Header header            # stamp: simulation time; frame_id: "femur_anatomical"
+ContactCompartment[] compartments

@@ -1,0 +1,2 @@
+std_msgs/Header header            # stamp: simulation time
+LigamentBundle[] bundles
