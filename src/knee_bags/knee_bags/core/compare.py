@@ -610,7 +610,8 @@ def load_trajectory(path: os.PathLike | str, *, kinematics_topic: str | None = N
     """Kinematics (and machine channels, if present) of one run bag.
 
     Machine channels are interpolated onto the kinematics sample times.
-    Kinematic samples flagged not valid (occlusion) are dropped.
+    Kinematic samples flagged not valid (occlusion) are dropped, and so are
+    channels that are NaN throughout (not provided by the source).
 
     Parameters
     ----------
@@ -673,6 +674,8 @@ def load_trajectory(path: os.PathLike | str, *, kinematics_topic: str | None = N
         for key in sorted(common):
             series = np.asarray([row[key] for row in rig_rows])[r_order]
             values[key] = np.interp(time_s, r_time, series)
+    # channels the source does not provide are NaN throughout (e.g. imported experiments)
+    values = {k: v for k, v in values.items() if np.isfinite(v).any()}
     provenance = reader.provenance()
     activity = provenance.activity if provenance is not None else ''
     if not activity:
