@@ -45,6 +45,7 @@ __all__ = [
     "CalibrationConfig",
     "CalibrationResult",
     "PhaseResult",
+    "PhaseCost",
     "PhaseSettings",
     "Variable",
     "calibrate",
@@ -389,6 +390,17 @@ class PhaseCost:
         return float(self.cost(self.values(x)))
 
 
+class _PhaseProgress:
+    """Adapts ``progress(phase_name, state)`` to annealing's ``callback(state)``."""
+
+    def __init__(self, progress: Callable[[str, AnnealState], bool | None], name: str):
+        self.progress = progress
+        self.name = name
+
+    def __call__(self, state: AnnealState) -> bool | None:
+        return self.progress(self.name, state)
+
+
 def calibrate(
     config: CalibrationConfig | Mapping,
     cost: Callable[[dict], float] | Mapping[str, Callable[[dict], float]],
@@ -452,10 +464,7 @@ def calibrate(
         fun = PhaseCost(costs[phase.name], names, fixed)
         x0 = np.array([values[n] for n in names])
         bounds = np.array([[v.lower, v.upper] for v in free])
-        callback = None
-        if progress is not None:
-            def callback(state: AnnealState, _name: str = phase.name) -> bool | None:
-                return progress(_name, state)
+        callback = None if progress is None else _PhaseProgress(progress, phase.name)
         ckpt = None if checkpoint_dir is None else Path(checkpoint_dir) / f"phase_{phase.name}.json"
         start = dict(values)
         result = anneal(
