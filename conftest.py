@@ -53,7 +53,8 @@ class LaunchedProcess:
         return self.popen.pid
 
     def output(self) -> str:
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         return self.log_path.read_text(errors="replace")
 
     def wait_for_output(self, text: str, timeout_s: float = DISCOVERY_TIMEOUT_S) -> str:
@@ -80,7 +81,8 @@ class LaunchedProcess:
             except subprocess.TimeoutExpired:
                 os.killpg(self.popen.pid, signal.SIGKILL)
                 self.popen.wait(timeout=timeout_s)
-        self._log.close()
+        if not self._log.closed:
+            self._log.close()
         return self.popen.returncode
 
     def kill(self) -> None:

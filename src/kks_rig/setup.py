@@ -34,6 +34,14 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
+            "controller = kks_rig.ros.controller_node:main",
+            "hip_is_controller = kks_rig.ros.controller_node:main_hip_is",
+            "hip_flexion_controller = kks_rig.ros.controller_node:main_hip_flexion",
+            "ankle_flexion_controller = kks_rig.ros.controller_node:main_ankle_flexion",
+            "ankle_ie_controller = kks_rig.ros.controller_node:main_ankle_ie",
+            "ankle_ml_controller = kks_rig.ros.controller_node:main_ankle_ml",
+            "ankle_vv_controller = kks_rig.ros.controller_node:main_ankle_vv",
+            "quadriceps_controller = kks_rig.ros.controller_node:main_quadriceps",
         ],
     },
 )

@@ -16,8 +16,8 @@ def _real_ros2cli_main():
 
 
 def _add_spin_time(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--spin-time", type=float, default=3.0,
-                        help="Upper limit, in seconds, on waiting for discovery (default: 3.0)")
+    parser.add_argument("--spin-time", type=float, default=4.0,
+                        help="Upper limit, in seconds, on waiting for discovery (default: 4.0)")
     parser.add_argument("--no-daemon", action="store_true", help="Accepted for compatibility; there is no daemon")
     parser.add_argument("--use-sim-time", action="store_true", help="Enable ROS simulation time")
 

@@ -32,19 +32,26 @@ def _is_hidden(name: str) -> bool:
     return any(part.startswith("_") for part in name.split("/") if part)
 
 
-def settle_graph(node, query, *, spin_time_s: float) -> object:
-    """Query the graph until its answer is unchanged for a while (discovery is asynchronous)."""
+def settle_graph(node, query, *, spin_time_s: float, min_wait_s: float = 1.5, stable_s: float = 1.0) -> object:
+    """Query the graph until its answer has been unchanged for ``stable_s``.
+
+    Without a daemon, discovery starts when this process does: participants
+    appear first, their endpoints a little later (usually well under 0.1 s,
+    about 2.4 s one time in ten here). So wait at least ``min_wait_s``, then
+    until the answer is stable for ``stable_s``, but never beyond ``spin_time_s``.
+    """
     import rclpy
 
-    deadline = time.monotonic() + spin_time_s
+    start = time.monotonic()
+    deadline = start + max(spin_time_s, min_wait_s)
     last = query()
-    stable_since = time.monotonic()
+    stable_since = start
     while time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
         now = query()
         if now != last:
             last, stable_since = now, time.monotonic()
-        elif last and time.monotonic() - stable_since > 0.5:
+        elif time.monotonic() - start >= min_wait_s and time.monotonic() - stable_since >= stable_s:
             break
     return last
 
@@ -242,14 +249,22 @@ def topic_hz(args) -> int:
 
 def topic_info(args) -> int:
     with cli_node() as node:
-        types = settle_graph(node, lambda: dict(node.get_topic_names_and_types()).get(args.topic_name, []),
-                             spin_time_s=args.spin_time)
+        own = node.get_name()
+
+        def snapshot():
+            types = dict(node.get_topic_names_and_types()).get(args.topic_name, [])
+            pubs = node.get_publishers_info_by_topic(args.topic_name)
+            subs = [s for s in node.get_subscriptions_info_by_topic(args.topic_name) if s.node_name != own]
+            return types, pubs, subs
+
+        def key():
+            types, pubs, subs = snapshot()
+            return (tuple(types), len(pubs), len(subs))
+
+        settle_graph(node, key, spin_time_s=args.spin_time)
+        types, pubs, subs = snapshot()
         if not types:
             return f"Unknown topic '{args.topic_name}'"  # type: ignore[return-value]
-        pubs = node.get_publishers_info_by_topic(args.topic_name)
-        subs = node.get_subscriptions_info_by_topic(args.topic_name)
-        own = node.get_name()
-        subs = [s for s in subs if s.node_name != own]
         print(f"Type: {'; '.join(types)}\n")
         print(f"Publisher count: {len(pubs)}\n")
         if args.verbose:

@@ -1,0 +1,172 @@
+"""Controller node of one KKS actuator channel.
+
+Subscribes
+    /kks/rig_state (knee_msgs/RigState): the sensor state of every tick.
+    /kks/setpoint (knee_msgs/ActuatorSetpoint): setpoint changes for any channel;
+        this node keeps those named after its channel. A change stamped in the
+        future (an activity profile) takes effect at that simulation time; one
+        stamped zero or in the past (a live `ros2 topic pub`) at the next tick.
+Publishes
+    /kks/actuator_command (knee_msgs/ActuatorCommand): one command per tick, answering it.
+Calls
+    /kks/register_controller (knee_msgs/RegisterController) to join the solver's lockstep.
+
+The feedback law lives in kks_rig.core.pid; this node only converts messages.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import ParameterDescriptor
+
+from knee_msgs.msg import ActuatorCommand, ActuatorSetpoint, ActuatorState, RigState
+from knee_msgs.srv import RegisterController
+
+from ..core.channels import CHANNELS, ControllerConfigError, load_controller_config
+from ..core.pid import PidState, pid_update
+from ..core.setpoint import SetpointSchedule
+
+#: Lockstep traffic must not drop a tick: reliable, deep enough for bursts.
+LOCKSTEP_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                          history=HistoryPolicy.KEEP_LAST, depth=100)
+SETPOINT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                          history=HistoryPolicy.KEEP_LAST, depth=1000)
+
+
+def _stamp_s(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class ControllerNode(Node):
+    """PID controller of one actuator channel, answering every lockstep tick."""
+
+    def __init__(self, *, default_channel: str = "", node_name: str | None = None):
+        super().__init__(node_name or (f"{default_channel}_controller" if default_channel else "controller"))
+        self.declare_parameter("channel", default_channel, ParameterDescriptor(
+            description=f"Actuator channel to drive: one of {', '.join(CHANNELS)}", read_only=True))
+        self.declare_parameter("config_path", "", ParameterDescriptor(
+            description="Controller YAML (empty = kks_rig/config/controllers.yaml)", read_only=True))
+        self.declare_parameter("register", True, ParameterDescriptor(
+            description="Join the solver's lockstep protocol via /kks/register_controller", read_only=True))
+        channel = self.get_parameter("channel").value
+        self.config = load_controller_config(channel, self.get_parameter("config_path").value or None)
+        self.schedule = SetpointSchedule(self.config.initial_setpoint, self.config.setpoint_min,
+                                         self.config.setpoint_max)
+        self.pid_state = PidState()
+        self.last_tick: int | None = None
+
+        self.command_publisher = self.create_publisher(ActuatorCommand, "/kks/actuator_command", LOCKSTEP_QOS)
+        self.create_subscription(RigState, "/kks/rig_state", self.rig_state_callback, LOCKSTEP_QOS)
+        self.create_subscription(ActuatorSetpoint, "/kks/setpoint", self.setpoint_callback, SETPOINT_QOS)
+        self.registration = None
+        if self.get_parameter("register").value:
+            self.register_client = self.create_client(RegisterController, "/kks/register_controller")
+            self.register_timer = self.create_timer(0.2, self.register_timer_callback)
+        self.get_logger().info(f"controlling '{channel}' in "
+                               f"{'position' if self.config.mode == 2 else 'load'} mode")
+
+    # ------------------------------------------------------------- lockstep
+    def register_timer_callback(self) -> None:
+        if self.registration is not None or not self.register_client.service_is_ready():
+            return
+        request = RegisterController.Request(controller_name=self.get_fully_qualified_name(),
+                                             channel=self.config.channel)
+        self.registration = self.register_client.call_async(request)
+        self.registration.add_done_callback(self.registered_callback)
+
+    def registered_callback(self, future) -> None:
+        response = future.result()
+        if response is None or not response.accepted:
+            reason = response.message if response is not None else "no response"
+            self.get_logger().error(f"solver refused registration of '{self.config.channel}': {reason}")
+            self.registration = None  # retry on the next timer tick
+            return
+        self.register_timer.cancel()
+        self.get_logger().info(f"joined lockstep at tick {response.next_tick} "
+                               f"(control period {response.control_period_s * 1e3:.1f} ms)")
+
+    def setpoint_callback(self, msg: ActuatorSetpoint) -> None:
+        if msg.name != self.config.channel:
+            return
+        if msg.ramp_time_s < 0.0 or msg.value != msg.value:
+            self.get_logger().warning(f"/kks/setpoint: ignored change for '{msg.name}': "
+                                      f"value {msg.value}, ramp_time_s {msg.ramp_time_s}")
+            return
+        self.schedule.schedule(_stamp_s(msg.header.stamp), msg.value, msg.ramp_time_s)
+
+    def rig_state_callback(self, msg: RigState) -> None:
+        if self.last_tick is not None and msg.tick <= self.last_tick:
+            return  # duplicate or stale tick
+        state = next((a for a in msg.actuators if a.name == self.config.channel), None)
+        if state is None:
+            return
+        self.last_tick = msg.tick
+        t_s = _stamp_s(msg.header.stamp)
+        setpoint = self.schedule.value(t_s)
+        measured = state.position if self.config.mode == ActuatorState.MODE_POSITION else state.load
+        running = msg.run_state in (RigState.RUN_RUNNING, RigState.RUN_HOLD) and state.mode != ActuatorState.MODE_SAFE
+        if running and msg.control_period_s > 0.0:
+            command, self.pid_state = pid_update(self.config.gains, self.pid_state, setpoint, measured,
+                                                 msg.control_period_s)
+        else:
+            # Idle, fault or safe state: no integration, hold the measured value as demand.
+            self.pid_state = PidState()
+            command = measured if self.config.mode == ActuatorState.MODE_POSITION else 0.0
+        out = ActuatorCommand(name=self.config.channel, tick=msg.tick, mode=self.config.mode,
+                              command=command, setpoint=setpoint)
+        out.header.stamp = msg.header.stamp
+        self.command_publisher.publish(out)
+
+
+def run(default_channel: str = "", args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ControllerNode(default_channel=default_channel)
+        rclpy.spin(node)
+    except ControllerConfigError as exc:
+        print(f"controller: {exc}", file=sys.stderr)
+        raise SystemExit(2)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def main(args=None) -> None:
+    run("", args)
+
+
+def main_hip_is(args=None) -> None:
+    run("hip_is", args)
+
+
+def main_hip_flexion(args=None) -> None:
+    run("hip_flexion", args)
+
+
+def main_ankle_flexion(args=None) -> None:
+    run("ankle_flexion", args)
+
+
+def main_ankle_ie(args=None) -> None:
+    run("ankle_ie", args)
+
+
+def main_ankle_ml(args=None) -> None:
+    run("ankle_ml", args)
+
+
+def main_ankle_vv(args=None) -> None:
+    run("ankle_vv", args)
+
+
+def main_quadriceps(args=None) -> None:
+    run("quadriceps", args)
