@@ -516,6 +516,10 @@ def build_rig(data: RigSpecimenData, config: RigConfig) -> MountedRig:
     p_w_f = -(R_w_f @ ankle_f)
     R_w_t = R_w_f @ R_f_t
     p_w_t = p_w_f.copy()
+    # the patella starts half way: rotated about the femoral y axis by half the mounting flexion
+    # (it tracks the trochlea at roughly that rate); the solver settles it into contact.
+    R_w_p = R_w_f @ axis_angle_matrix(np.array([0.0, 1.0, 0.0]), 0.5 * data.flexion_at_mounting_rad)
+    p_w_p = p_w_f.copy()
     hip_w = R_w_f @ hip_f + p_w_f
     ankle_w = np.zeros(3)
     u_f = R_w_f @ shaft_f     # femoral shaft, world, toward the hip
@@ -594,7 +598,7 @@ def build_rig(data: RigSpecimenData, config: RigConfig) -> MountedRig:
         patella_mass_kg=np.array([data.patella.mass_kg]),
         patella_com_m=np.asarray(data.patella.com_m, dtype=np.float64).copy(),
         patella_inertia_kg_m2=np.asarray(data.patella.inertia_kg_m2, dtype=np.float64).copy(),
-        R_world_patella0=np.ascontiguousarray(R_w_t), p_world_patella0_m=p_w_t.copy(),
+        R_world_patella0=np.ascontiguousarray(R_w_p), p_world_patella0_m=p_w_p.copy(),
     )
     M = np.zeros((N_DOF, N_DOF))
     h = np.zeros(N_DOF)
@@ -603,12 +607,10 @@ def build_rig(data: RigSpecimenData, config: RigConfig) -> MountedRig:
     mounted.servo_damping[:] = 2.0 * zeta * np.sqrt(arr("servo_stiffness") * np.diag(M))
 
     T0 = np.zeros((4, 4, 4))
-    for b, (R, p) in enumerate(((R_w_f, p_w_f), (R_w_t, p_w_t), (R_w_t, p_w_t), (R_w_f, p_w_f))):
+    for b, (R, p) in enumerate(((R_w_f, p_w_f), (R_w_t, p_w_t), (R_w_p, p_w_p), (R_w_f, p_w_f))):
         T0[b] = np.eye(4)
         T0[b, :3, :3] = R
         T0[b, :3, 3] = p
-    # the patella starts riding with the tibia (knee rotated as one about the femoral y axis
-    # would carry it with the tibia); the solver settles it into the trochlea.
     return MountedRig(config=config, arrays=mounted, hip_pivot_world_m=hip_w, ankle_pivot_world_m=ankle_w,
                       shaft_axis_femur=shaft_f, T_world_body0=T0)
 
