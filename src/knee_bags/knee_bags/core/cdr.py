@@ -21,13 +21,35 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 from rosbags.typesys.base import TypesysError
 
-from .msgdefs import MessageDefinitions, full_type_name
+from .msgdefs import MessageDefinitions, first_field_type, full_type_name, split_schema_text
 
 __all__ = ['CdrError', 'TypeRegistry', 'SerdeError']
 
 
 class CdrError(ValueError):
     """A payload could not be decoded as the named type."""
+
+
+def header_stamp_ns(cdr: bytes | memoryview) -> int:
+    """``header.stamp`` (ns) of a CDR payload whose first field is a std_msgs/Header.
+
+    Parameters
+    ----------
+    cdr : bytes
+        Payload with encapsulation header; ``builtin_interfaces/Time`` is the
+        first 8 bytes of the body (int32 sec, uint32 nanosec).
+
+    Raises
+    ------
+    CdrError
+        If the payload is too short or not plain CDR.
+    """
+    view = memoryview(cdr)
+    if len(view) < 12 or bytes(view[:2]) not in (b'\x00\x00', b'\x00\x01'):
+        raise CdrError('payload too short or not plain CDR for a header stamp')
+    order = '<' if view[1] else '>'
+    sec, nanosec = struct.unpack_from(f'{order}iI', view, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 class TypeRegistry:
@@ -90,6 +112,13 @@ class TypeRegistry:
         if name not in self._schemas:
             self.add_schema(name, self.definitions.schema_text(name))
         return self._schemas[name]
+
+    def has_header(self, type_name: str) -> bool:
+        """Whether a registered type's first field is a ``std_msgs/Header``."""
+        name = full_type_name(type_name)
+        pkg = name.split('/')[0]
+        text = split_schema_text(self._schemas[name], name)[name]
+        return first_field_type(text, pkg) == 'std_msgs/Header'
 
     def schema(self, type_name: str) -> str:
         """Schema text a type was registered with."""

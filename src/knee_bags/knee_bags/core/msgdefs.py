@@ -125,6 +125,23 @@ def field_dependencies(msg_text: str, package: str) -> list[str]:
     return sorted(deps)
 
 
+def first_field_type(msg_text: str, package: str) -> str | None:
+    """Type of the first field (not constant) of a ``.msg`` text, ``pkg/Type`` or primitive.
+
+    Returns ``None`` for a message without fields.
+    """
+    for raw_line in msg_text.splitlines():
+        line = raw_line.split('#', 1)[0].strip()
+        if not line:
+            continue
+        parts = line.split()
+        if len(parts) >= 2 and '=' in line.split(None, 1)[1].split()[0]:
+            continue  # a constant: TYPE NAME=VALUE
+        deps = field_dependencies(line, package)
+        return deps[0] if deps else parts[0]
+    return None
+
+
 class MessageDefinitions:
     """Finds ``.msg`` files and builds rosbag2 schema texts and type hashes.
 

@@ -1,0 +1,254 @@
+"""Recorder and player as real processes on a private ROS domain."""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from rclpy.context import Context  # noqa: E402
+from rclpy.duration import Duration  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+
+from knee_bags.core.bagio import BagReader, BagWriter, _salvage, recover_bag  # noqa: E402
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+DOMAIN_ID = random.Random(os.getpid() ^ int(time.time())).randint(100, 200)
+TIMEOUT_S = 20.0
+
+
+@pytest.fixture(scope='module', autouse=True)
+def private_domain():
+    """One random ROS_DOMAIN_ID (100-200) for this module's processes."""
+    saved = os.environ.get('ROS_DOMAIN_ID')
+    os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
+    yield DOMAIN_ID
+    if saved is None:
+        os.environ.pop('ROS_DOMAIN_ID', None)
+    else:
+        os.environ['ROS_DOMAIN_ID'] = saved
+
+
+class GraphClient:
+    """An rclpy node in its own context, spun in a background thread."""
+
+    def __init__(self, name):
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=DOMAIN_ID)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        try:
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except Exception:  # context shut down under us
+            pass
+
+    def wait_until(self, predicate, what, timeout_s=TIMEOUT_S):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            time.sleep(0.02)
+        raise AssertionError(f'timed out waiting for {what}')
+
+    def close(self):
+        self.context.shutdown()
+        self.thread.join(timeout=5)
+        self.node.destroy_node()
+
+
+@pytest.fixture()
+def client():
+    graph = GraphClient(f'knee_bags_test_{os.getpid()}')
+    yield graph
+    graph.close()
+
+
+def _start(module, *args):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID),
+               PYTHONPATH=str(PACKAGE_ROOT) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    return subprocess.Popen([sys.executable, '-m', module, *args], cwd=PACKAGE_ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _stop(process, sig=signal.SIGINT):
+    if process.poll() is None:
+        process.send_signal(sig)
+    try:
+        out, _ = process.communicate(timeout=TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        out, _ = process.communicate()
+        raise AssertionError(f'process did not stop on {sig!r}:\n{out}')
+    return out
+
+
+def _publishers(client):
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    return (client.node.create_publisher(Clock, '/clock', reliable),
+            client.node.create_publisher(String, '/chatter', reliable),
+            client.node.create_publisher(JointState, '/js', reliable),
+            client.node.create_publisher(String, '/ignored', reliable))
+
+
+def _publish_run(client, pubs, n, t0_s=1000.0):
+    """Clock ticks of 10 ms sim time, each followed by one message per topic."""
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    clock_pub, chatter, js_pub, ignored = pubs
+    for i in range(n):
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = divmod(int((t0_s + 0.01 * i) * 1e9), 10 ** 9)
+        clock_pub.publish(clock)
+        chatter.publish(String(data=f'msg {i}'))
+        js = JointState()                       # empty sequences: Fast-CDR leaves garbage
+        js.header.stamp = clock.clock
+        js.name = ['a'] * (i % 2)
+        js.position = [float(i)] * (i % 2)
+        js_pub.publish(js)
+        ignored.publish(String(data='no'))
+        time.sleep(0.002)
+    for pub in pubs:
+        assert pub.wait_for_all_acked(Duration(seconds=TIMEOUT_S))
+
+
+def test_recorder_records_sim_time_and_stops_cleanly(tmp_path, client):
+    pubs = _publishers(client)
+    bag = tmp_path / 'rec'
+    proc = _start('knee_bags.ros.recorder_node', '-o', str(bag), '--use-sim-time',
+                  '/clock', '/chatter', '--topics', '/js', '--flush-period', '0.2',
+                  '--stamp-source', 'header')
+    try:
+        client.wait_until(lambda: all(client.node.count_subscribers(t) >= 1
+                                      for t in ('/clock', '/chatter', '/js')),
+                          'recorder subscriptions')
+        # the recorder's own /clock subscription (use_sim_time) plus the recording one
+        client.wait_until(lambda: client.node.count_subscribers('/clock') >= 2, 'time source')
+        _publish_run(client, pubs, 50)
+    finally:
+        out = _stop(proc, signal.SIGINT)
+    assert proc.returncode == 0, out
+    reader = BagReader(bag)
+    counts = {name: info.message_count for name, info in reader.topics.items()}
+    assert counts == {'/clock': 50, '/chatter': 50, '/js': 50}, out
+    chatter = [(raw.log_time_ns, msg.data) for raw, msg in reader.decoded(['/chatter'])]
+    assert [d for _, d in chatter] == [f'msg {i}' for i in range(50)]
+    stamps = [t for t, _ in chatter]
+    assert stamps == sorted(stamps)
+    # /chatter has no header: stamped with the recorder's sim clock at reception
+    # (1000 s + ..., not wall time); executor batching may put it a few ticks off
+    assert all(1000e9 <= t <= (1000.0 + 0.01 * 49) * 1e9 + 1 for t in stamps)
+    # /js has a header: with --stamp-source header its log time is exactly its stamp
+    js_times = [raw.log_time_ns for raw in reader.messages(['/js'])]
+    assert js_times == [round((1000.0 + 0.01 * i) * 1e9) for i in range(50)]
+    js = [m for _, m in reader.decoded(['/js'])]        # strict rosbags decoding
+    assert [len(m.name) for m in js] == [i % 2 for i in range(50)]
+    assert (bag / 'metadata.yaml').is_file()
+
+
+def test_recorder_sigkill_leaves_recoverable_bag(tmp_path, client):
+    pubs = _publishers(client)
+    bag = tmp_path / 'killed'
+    proc = _start('knee_bags.ros.recorder_node', '-o', str(bag), '-a', '--exclude-regex',
+                  '^/(rosout|parameter_events|ignored)$', '--flush-period', '0.1',
+                  '--max-cache-size', '4096')
+    try:
+        client.wait_until(lambda: all(client.node.count_subscribers(t) >= 1
+                                      for t in ('/clock', '/chatter', '/js')),
+                          'recorder subscriptions')
+        _publish_run(client, pubs, 40)
+        mcap = bag / 'killed_0.mcap'
+
+        def flushed():
+            records = _salvage(mcap)[0]
+            return sum(type(r).__name__ == 'Message' for r in records) >= 120
+        client.wait_until(flushed, 'periodic flush of all messages')
+    finally:
+        _stop(proc, signal.SIGKILL)
+    assert not (bag / 'metadata.yaml').exists()
+    report = recover_bag(bag)
+    assert report.topic_counts == {'/clock': 40, '/chatter': 40, '/js': 40}
+    reader = BagReader(bag)
+    assert reader.message_count == 120
+    assert [m.data for _, m in reader.decoded(['/chatter'])] == [f'msg {i}' for i in range(40)]
+
+
+def _play_bag(path):
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    with BagWriter(path) as writer:
+        writer.add_topic('/chatter', 'std_msgs/msg/String')
+        writer.add_topic('/other', 'std_msgs/msg/String')
+        for i in range(10):
+            t_ns = 5_000_000_000 + i * 100_000_000          # 5.0 .. 5.9 s
+            writer.write('/chatter', t_ns, serialize_message(String(data=f'c{i}')))
+            writer.write('/other', t_ns, serialize_message(String(data=f'o{i}')))
+
+
+def test_player_timing_rate_offset_remap_clock(tmp_path, client):
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    bag = tmp_path / 'play'
+    _play_bag(bag)
+    got, clocks, other = [], [], []
+    lock = threading.Lock()
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+    def on_talk(msg):
+        with lock:
+            got.append((time.monotonic(), msg.data))
+    client.node.create_subscription(String, '/talk', on_talk, qos)
+    client.node.create_subscription(String, '/other', lambda m: other.append(m.data), qos)
+    client.node.create_subscription(Clock, '/clock', lambda m: clocks.append(
+        m.clock.sec * 10 ** 9 + m.clock.nanosec), qos)
+    proc = _start('knee_bags.ros.player_node', str(bag), '-r', '2.0', '--start-offset', '0.3',
+                  '--topics', '/chatter', '--remap', '/chatter:=/talk', '--clock', '50',
+                  '--wait-for-subscribers', str(TIMEOUT_S))
+    out = proc.communicate(timeout=TIMEOUT_S * 2)[0]
+    assert proc.returncode == 0, out
+    client.wait_until(lambda: len(got) >= 7, 'replayed messages', timeout_s=5.0)
+    time.sleep(0.2)  # let any stray late message arrive before asserting on absence
+    assert [d for _, d in got] == [f'c{i}' for i in range(3, 10)]
+    assert other == []
+    span_s = got[-1][0] - got[0][0]
+    assert 0.6 * 0.3 <= span_s <= 0.3 + 0.5          # 0.6 s of bag at rate 2 -> 0.3 s
+    assert clocks and clocks == sorted(clocks)
+    assert 5_300_000_000 <= clocks[0] <= 5_400_000_000 and clocks[-1] == 5_900_000_000
+
+
+def test_player_loops_until_stopped(tmp_path, client):
+    from std_msgs.msg import String
+
+    bag = tmp_path / 'loop'
+    _play_bag(bag)
+    got = []
+    client.node.create_subscription(String, '/chatter', lambda m: got.append(m.data),
+                                    QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    proc = _start('knee_bags.ros.player_node', str(bag), '-l', '-r', '10', '--topics',
+                  '/chatter', '--wait-for-subscribers', str(TIMEOUT_S))
+    try:
+        client.wait_until(lambda: len(got) >= 25, 'looped playback')
+    finally:
+        out = _stop(proc, signal.SIGINT)
+    assert proc.returncode == 0, out
+    assert got[:20] == [f'c{i}' for i in range(10)] * 2
