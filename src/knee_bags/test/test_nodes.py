@@ -133,9 +133,11 @@ def _publish_run(client, pubs, n, t0_s=1000.0):
 def test_recorder_records_sim_time_and_stops_cleanly(tmp_path, client):
     pubs = _publishers(client)
     bag = tmp_path / 'rec'
+    (tmp_path / 'run.yaml').write_text('run_id: r1\nactivity: gait\nseed: 5\n'
+                                       'configs: {rig: {damping: 1.0}}\n')
     proc = _start('knee_bags.ros.recorder_node', '-o', str(bag), '--use-sim-time',
                   '/clock', '/chatter', '--topics', '/js', '--flush-period', '0.2',
-                  '--stamp-source', 'header')
+                  '--stamp-source', 'header', '--provenance', str(tmp_path / 'run.yaml'))
     try:
         client.wait_until(lambda: all(client.node.count_subscribers(t) >= 1
                                       for t in ('/clock', '/chatter', '/js')),
@@ -162,6 +164,9 @@ def test_recorder_records_sim_time_and_stops_cleanly(tmp_path, client):
     js = [m for _, m in reader.decoded(['/js'])]        # strict rosbags decoding
     assert [len(m.name) for m in js] == [i % 2 for i in range(50)]
     assert (bag / 'metadata.yaml').is_file()
+    provenance = reader.provenance()
+    assert (provenance.run_id, provenance.seed) == ('r1', 5)
+    assert provenance.configs['rig'] == 'damping: 1.0\n'
 
 
 def test_recorder_sigkill_leaves_recoverable_bag(tmp_path, client):
