@@ -845,8 +845,10 @@ def _load_ligaments(check: _Checker, raw, bodies, wraps) -> list[Ligament]:
             if b is not None and b != "quadriceps" and b not in bodies:
                 check.add(f"{field}.{f}.body", f"body {b!r} is not defined in bodies")
                 ok = False
-        if o_body is not None and o_body == i_body:
-            check.add(f"{field}.insertion.body", "origin and insertion are on the same body")
+        if o_body is not None and o_body == i_body and not any(
+                wraps[w].body != o_body for w in wrap if w in wraps):
+            check.add(f"{field}.insertion.body", "origin and insertion are on the same body "
+                                                 "(allowed only when wrapping over another body)")
             ok = False
         values = (name, bundle, representation, n_fibres, spread, o_body, o_pts, i_body,
                   i_pts, stiffness, transition, damping, via)

@@ -67,7 +67,7 @@ def winding_number(vertices: np.ndarray, faces: np.ndarray,
 
 
 def closest_points(vertices: np.ndarray, faces: np.ndarray,
-                   points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest point on the mesh surface to each query point.
 
     Exact point-triangle distance (Eberly's region classification) over
@@ -77,11 +77,13 @@ def closest_points(vertices: np.ndarray, faces: np.ndarray,
     -------
     closest_m : (n_points, 3) float64, m
     distance_m : (n_points,) float64, m, unsigned
+    face_index : (n_points,) int64, the face holding the closest point
     """
     points = _as_points(points_m)
     tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]
     closest = np.empty_like(points)
     dist = np.empty(len(points))
+    face_index = np.empty(len(points), dtype=np.int64)
     step = max(1, _CHUNK_ELEMENTS // max(1, len(tri)))
     for start in range(0, len(points), step):
         p = points[start:start + step, None, :]
@@ -92,7 +94,8 @@ def closest_points(vertices: np.ndarray, faces: np.ndarray,
         rows = np.arange(len(best))
         closest[start:start + step] = q[rows, best]
         dist[start:start + step] = np.sqrt(d2[rows, best])
-    return closest, dist
+        face_index[start:start + step] = best
+    return closest, dist, face_index
 
 
 def _closest_on_triangles(a, b, c, p):
@@ -151,6 +154,6 @@ def signed_distance_m(vertices: np.ndarray, faces: np.ndarray,
     -------
     (n_points,) float64, m
     """
-    _, dist = closest_points(vertices, faces, points_m)
+    _, dist, _ = closest_points(vertices, faces, points_m)
     inside = winding_number(vertices, faces, points_m) > 0.5
     return np.where(inside, dist, -dist)
