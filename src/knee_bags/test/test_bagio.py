@@ -278,3 +278,22 @@ def test_bad_inputs_name_what_is_wrong(tmp_path, definitions):
     with pytest.raises(BagError, match='no such bag'):
         BagReader(tmp_path / 'missing')
     shutil.rmtree(bag)
+
+
+def test_reads_bag_written_by_rosbags(tmp_path):
+    """Interop the other way: a bag from rosbags' own rosbag2 writer (MCAP, version 9)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    string_cls = store.types['std_msgs/msg/String']
+    bag = tmp_path / 'theirs'
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/chatter', 'std_msgs/msg/String', typestore=store)
+        for i in range(3):
+            writer.write(conn, 10 + i, store.serialize_cdr(string_cls(data=f'm{i}'),
+                                                           'std_msgs/msg/String'))
+    reader = BagReader(bag)
+    assert reader.topics['/chatter'].message_count == 3
+    assert [m.data for _, m in reader.decoded()] == ['m0', 'm1', 'm2']
+    assert bagio.summarize_bag(bag).duration_ns == 2

@@ -20,13 +20,15 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from knee_bags.core.bagio import BagReader, BagWriter, _salvage, recover_bag  # noqa: E402
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
-DOMAIN_ID = random.Random(os.getpid() ^ int(time.time())).randint(100, 200)
+# The repository's test harness picks one ROS_DOMAIN_ID per session; run alone, pick 100-200.
+DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID')
+                or random.Random(os.getpid() ^ time.time_ns()).randint(100, 200))
 TIMEOUT_S = 20.0
 
 
 @pytest.fixture(scope='module', autouse=True)
 def private_domain():
-    """One random ROS_DOMAIN_ID (100-200) for this module's processes."""
+    """One ROS_DOMAIN_ID for this module's processes."""
     saved = os.environ.get('ROS_DOMAIN_ID')
     os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
     yield DOMAIN_ID

@@ -128,6 +128,13 @@ class TypeRegistry:
         """Dataclass of a registered type (``pkg/msg/Type``)."""
         return self.store.types[full_type_name(type_name)]
 
+    def field_names(self, type_name: str) -> list[str]:
+        """Field names of a registered type, in definition order."""
+        import dataclasses
+
+        return [f.name for f in dataclasses.fields(self.message_class(type_name))
+                if f.name != '__msgtype__']
+
     def new(self, type_name: str, **fields: Any) -> Any:
         """Build a message of a registered type from field values.
 

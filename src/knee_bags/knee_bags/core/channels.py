@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from typing import Any
 
 KINEMATICS_TYPE = 'knee_msgs/msg/KneeKinematics'
+TIBIOFEMORAL_TYPE = 'knee_msgs/msg/TibiofemoralKinematics'
+PATELLOFEMORAL_TYPE = 'knee_msgs/msg/PatellofemoralKinematics'
 RIG_STATE_TYPE = 'knee_msgs/msg/RigState'
 MOCAP_FRAME_TYPE = 'knee_msgs/msg/MotionCaptureFrame'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
@@ -82,18 +84,18 @@ def _pf(key: str, label: str, field: str, rotation: bool) -> Channel:
 TIBIOFEMORAL = (
     _tf('flexion', 'TF flexion', 'flexion_rad', True),
     _tf('varus', 'TF V-V', 'varus_rad', True),
-    _tf('internal_rotation', 'TF I-E', 'internal_rotation_rad', True),
-    _tf('medial', 'TF M-L', 'medial_translation_m', False),
-    _tf('anterior', 'TF A-P', 'anterior_translation_m', False),
-    _tf('superior', 'TF I-S', 'superior_translation_m', False),
+    _tf('internal_rotation', 'TF I-E', 'internal_rad', True),
+    _tf('medial', 'TF M-L', 'medial_m', False),
+    _tf('anterior', 'TF A-P', 'anterior_m', False),
+    _tf('superior', 'TF I-S', 'superior_m', False),
 )
 PATELLOFEMORAL = (
     _pf('flexion', 'PF flexion', 'flexion_rad', True),
-    _pf('spin', 'PF spin', 'spin_rad', True),
-    _pf('tilt', 'PF tilt', 'tilt_rad', True),
-    _pf('shift', 'PF M-L', 'shift_m', False),
-    _pf('anterior', 'PF A-P', 'anterior_translation_m', False),
-    _pf('superior', 'PF I-S', 'superior_translation_m', False),
+    _pf('spin', 'PF spin', 'spin_lateral_rad', True),
+    _pf('tilt', 'PF tilt', 'tilt_lateral_rad', True),
+    _pf('shift', 'PF M-L', 'shift_lateral_m', False),
+    _pf('anterior', 'PF A-P', 'anterior_m', False),
+    _pf('superior', 'PF I-S', 'superior_m', False),
 )
 
 

@@ -500,19 +500,20 @@ def write_experiment_bag(data: ExperimentData, path: os.PathLike | str, *, activ
 
 def _kinematics_message(registry: TypeRegistry, ns: int, side: int,
                         kinematics: Mapping[str, np.ndarray], i: int) -> Any:
-    def values(group: Sequence[ch.Channel], extra: Mapping[str, float]) -> dict[str, float]:
-        out = {c.field.split('.', 1)[1]: float(kinematics[c.key][i]) if c.key in kinematics
-               else float('nan') for c in group}
-        out.update(extra)
-        return out
+    def group_message(type_name: str, group: Sequence[ch.Channel]) -> Any:
+        # every float field the file does not provide is NaN (fields beyond the
+        # compared channels, e.g. patellar flexion relative to the tibia)
+        by_field = {c.field.split('.', 1)[1]: c.key for c in group}
+        values = {name: float(kinematics[by_field[name]][i])
+                  if name in by_field and by_field[name] in kinematics else float('nan')
+                  for name in registry.field_names(type_name)}
+        return registry.new(type_name, **values)
 
-    tf = values(ch.TIBIOFEMORAL, {})
-    pf = values(ch.PATELLOFEMORAL, {'flexion_to_tibia_rad': float('nan')})
     return registry.new(
         ch.KINEMATICS_TYPE, header=_header(registry, ns, 'femur_anatomical'), side=side,
         source='experiment', valid=True,
-        tibiofemoral=registry.new('knee_msgs/msg/TibiofemoralKinematics', **tf),
-        patellofemoral=registry.new('knee_msgs/msg/PatellofemoralKinematics', **pf))
+        tibiofemoral=group_message(ch.TIBIOFEMORAL_TYPE, ch.TIBIOFEMORAL),
+        patellofemoral=group_message(ch.PATELLOFEMORAL_TYPE, ch.PATELLOFEMORAL))
 
 
 def import_csv(csv_path: os.PathLike | str, bag_path: os.PathLike | str, *,
