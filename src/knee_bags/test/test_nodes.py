@@ -259,3 +259,40 @@ def test_player_loops_until_stopped(tmp_path, client):
         out = _stop(proc, signal.SIGINT)
     assert proc.returncode == 0, out
     assert got[:20] == [f'c{i}' for i in range(10)] * 2
+
+
+def test_recorder_records_built_knee_msgs(tmp_path, client):
+    """With knee_msgs built (project environment), its real types record and decode."""
+    knee_msgs = pytest.importorskip('knee_msgs.msg')
+    from knee_bags.core import channels as ch
+
+    pub = client.node.create_publisher(knee_msgs.RigState, '/rig/state',
+                                       QoSProfile(depth=100,
+                                                  reliability=ReliabilityPolicy.RELIABLE))
+    bag = tmp_path / 'rig'
+    proc = _start('knee_bags.ros.recorder_node', '-o', str(bag), '/rig/state',
+                  '--stamp-source', 'header')
+    try:
+        client.wait_until(lambda: client.node.count_subscribers('/rig/state') >= 1,
+                          'recorder subscription')
+        for tick in range(5):
+            msg = knee_msgs.RigState()
+            msg.header.stamp.sec = 7
+            msg.header.stamp.nanosec = tick
+            msg.tick = tick
+            if tick % 2:
+                quad = knee_msgs.ActuatorState()
+                quad.name = 'quadriceps'
+                quad.load = 100.0 * tick
+                msg.actuators = [quad]
+            pub.publish(msg)
+        assert pub.wait_for_all_acked(Duration(seconds=TIMEOUT_S))
+    finally:
+        out = _stop(proc)
+    assert proc.returncode == 0, out
+    reader = BagReader(bag)
+    rows = [(raw.log_time_ns, ch.rig_values(m)) for raw, m in reader.decoded()]
+    assert [t for t, _ in rows] == [7_000_000_000 + k for k in range(5)]
+    assert [r.get('machine.quadriceps.load') for _, r in rows] == [None, 100.0, None, 300.0,
+                                                                   None]
+    assert reader.topics['/rig/state'].type_hash.startswith('RIHS01_')

@@ -230,11 +230,17 @@ class MessageDefinitions:
     def type_hash(self, type_name: str) -> str:
         """REP-2011 type description hash (``RIHS01_...``), or ``''``.
 
-        Read from the ``<Type>.json`` that rosidl installs beside the
-        ``.msg``; an unbuilt source definition has none.
+        Read from the ``<Type>.json`` that rosidl installs beside a ``.msg``
+        identical to the definition in use; an unbuilt (or since edited)
+        source definition has none.
         """
-        path = self.msg_file(type_name).with_suffix('.json')
-        if not path.is_file():
+        text = self.msg_text(type_name)
+        pkg, name = split_type_name(type_name)
+        # the json of any installed copy whose .msg is identical to the one in use
+        path = next((c.with_suffix('.json') for c in self._candidates(pkg, name)
+                     if c.with_suffix('.json').is_file() and c.is_file()
+                     and c.read_text(encoding='utf-8') == text), None)
+        if path is None:
             return ''
         try:
             data = json.loads(path.read_text(encoding='utf-8'))
