@@ -132,7 +132,8 @@ def _publish_run(client, pubs, n, t0_s=1000.0):
         assert pub.wait_for_all_acked(Duration(seconds=TIMEOUT_S))
 
 
-def test_recorder_records_sim_time_and_stops_cleanly(tmp_path, client):
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGTERM], ids=['int', 'term'])
+def test_recorder_records_sim_time_and_stops_cleanly(tmp_path, client, stop_signal):
     pubs = _publishers(client)
     bag = tmp_path / 'rec'
     (tmp_path / 'run.yaml').write_text('run_id: r1\nactivity: gait\nseed: 5\n'
@@ -148,7 +149,7 @@ def test_recorder_records_sim_time_and_stops_cleanly(tmp_path, client):
         client.wait_until(lambda: client.node.count_subscribers('/clock') >= 2, 'time source')
         _publish_run(client, pubs, 50)
     finally:
-        out = _stop(proc, signal.SIGINT)
+        out = _stop(proc, stop_signal)
     assert proc.returncode == 0, out
     reader = BagReader(bag)
     counts = {name: info.message_count for name, info in reader.topics.items()}
@@ -256,7 +257,7 @@ def test_player_loops_until_stopped(tmp_path, client):
     try:
         client.wait_until(lambda: len(got) >= 25, 'looped playback')
     finally:
-        out = _stop(proc, signal.SIGINT)
+        out = _stop(proc, signal.SIGTERM)
     assert proc.returncode == 0, out
     assert got[:20] == [f'c{i}' for i in range(10)] * 2
 

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import importlib
+import signal
 from typing import Sequence
 
+import rclpy
+
 from rclpy.duration import Duration
+from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
@@ -13,6 +17,24 @@ from knee_bags.core.bagio import QosProfile
 from knee_bags.core.msgdefs import split_type_name
 
 _INFINITE_NS = 9223372036854775807
+
+
+class Terminated(Exception):
+    """Raised in the main thread when SIGTERM arrives (see :func:`init_ros`)."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated(f'signal {signum}')
+
+
+def init_ros(args: Sequence[str] | None) -> None:
+    """``rclpy.init`` with SIGINT handled by rclpy and SIGTERM raising :class:`Terminated`.
+
+    rclpy's own SIGTERM handling ends the process before ``finally`` blocks
+    run; the nodes need them to finish their bags.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGINT)
+    signal.signal(signal.SIGTERM, _raise_terminated)
 
 
 def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:

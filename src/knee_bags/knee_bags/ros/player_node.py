@@ -28,7 +28,7 @@ from knee_bags.core.cli import build_parser, play_options
 from knee_bags.core.playback import (CLOCK_TOPIC, PlayOptions, bag_time_ns, due_wall_ns,
                                      select_topics)
 
-from .graph import message_class, publisher_qos, split_ros_args
+from .graph import Terminated, init_ros, message_class, publisher_qos, split_ros_args
 
 _MAX_SLEEP_S = 0.05
 
@@ -128,7 +128,7 @@ class PlayerNode(Node):
 
 def run(options: PlayOptions, *, args: Sequence[str] | None = None) -> int:
     """Play a bag; return the exit code."""
-    rclpy.init(args=args)
+    init_ros(args)
     node = None
     try:
         node = PlayerNode(options)
@@ -138,7 +138,7 @@ def run(options: PlayOptions, *, args: Sequence[str] | None = None) -> int:
         result = node.play()
         node.get_logger().info(f'published {result.messages_published} messages '
                                f'({result.clock_messages} clock) in {result.passes} pass(es)')
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (KeyboardInterrupt, ExternalShutdownException, Terminated):
         pass
     finally:
         if node is not None:

@@ -35,7 +35,7 @@ from knee_bags.core.cdr import header_stamp_ns
 from knee_bags.core.cli import RecordOptions, build_parser, load_provenance_file, record_options
 from knee_bags.core.msgdefs import MessageDefinitions
 
-from .graph import bag_qos, message_class, subscription_qos, split_ros_args
+from .graph import Terminated, init_ros, bag_qos, message_class, subscription_qos, split_ros_args
 
 
 class RecorderNode(Node):
@@ -140,12 +140,12 @@ class RecorderNode(Node):
 
 def run(options: RecordOptions, *, args: Sequence[str] | None = None) -> int:
     """Record until SIGINT/SIGTERM; return the exit code."""
-    rclpy.init(args=args)
+    init_ros(args)
     node = None
     try:
         node = RecorderNode(options)
         rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (KeyboardInterrupt, ExternalShutdownException, Terminated):
         pass
     finally:
         if node is not None:
