@@ -1,7 +1,6 @@
 """Bag writer/reader/recovery: round trips through rosbags and mcap_ros2."""
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -297,3 +296,16 @@ def test_reads_bag_written_by_rosbags(tmp_path):
     assert reader.topics['/chatter'].message_count == 3
     assert [m.data for _, m in reader.decoded()] == ['m0', 'm1', 'm2']
     assert bagio.summarize_bag(bag).duration_ns == 2
+
+
+def test_same_input_gives_identical_bag_bytes(tmp_path, definitions):
+    """No wall clock or random ids in what the writer produces."""
+    messages = _rclpy_messages(8)
+    for name in ('a', 'b'):
+        _write_bag(tmp_path / name, messages, definitions, chunk_size_bytes=1024).close()
+    data_a = (tmp_path / 'a' / 'a_0.mcap').read_bytes().replace(b'a_0.mcap', b'X')
+    data_b = (tmp_path / 'b' / 'b_0.mcap').read_bytes().replace(b'b_0.mcap', b'X')
+    assert data_a == data_b          # the file name in the rosbag2 record is the only difference
+    meta_a = (tmp_path / 'a' / 'metadata.yaml').read_text().replace('a_0.mcap', 'X')
+    meta_b = (tmp_path / 'b' / 'metadata.yaml').read_text().replace('b_0.mcap', 'X')
+    assert meta_a == meta_b
