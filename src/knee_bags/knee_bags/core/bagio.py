@@ -966,7 +966,7 @@ def recover_bag(path: os.PathLike | str, *, output: os.PathLike | str | None = N
         Bag directory (with or without metadata.yaml) or ``.mcap`` file of
         a recording that was killed or cut short.
     output : path-like, optional
-        New bag directory. Default: recover in place — the damaged file is
+        New bag directory (must not exist). Default: recover in place — the damaged file is
         renamed ``<name>.corrupt`` and the recovered bag takes its name and
         directory.
     chunk_size_bytes : int
@@ -994,6 +994,8 @@ def recover_bag(path: os.PathLike | str, *, output: os.PathLike | str | None = N
         bag_dir = src_path.parent
     else:
         raise BagError(f'{src_path}: no such bag')
+    if output is not None and Path(output).exists():
+        raise BagError(f'{output}: output bag directory already exists')
     total = source.stat().st_size
     records, good_until, complete, reason = _salvage(source)
     if not records:
@@ -1021,7 +1023,7 @@ def recover_bag(path: os.PathLike | str, *, output: os.PathLike | str | None = N
 
     registry = TypeRegistry()
     writer = BagWriter(tmp_dir, chunk_size_bytes=chunk_size_bytes, registry=registry,
-                       sanitize=False, overwrite=output is not None and tmp_dir.exists())
+                       sanitize=False)
     counts: Counter[str] = Counter()
     start = end = None
     for record in records:
