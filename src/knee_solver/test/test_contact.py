@@ -206,7 +206,7 @@ def _with_interpolation(model, interpolation):
 
     fields = {f.name: getattr(model, f.name) for f in dataclasses.fields(model) if f.init}
     fields["interpolation"] = interpolation
-    fields["grid_screen_m"] = model.grid_spacing_m * (0.1 if interpolation == "cubic" else 0.0)
+    fields["grid_screen_m"] = model.grid_spacing_m * (contact._SCREEN_SPACINGS if interpolation == "cubic" else 0.0)
     return contact.ContactModel(**fields)
 
 

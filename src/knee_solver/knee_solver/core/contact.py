@@ -39,14 +39,17 @@ keeps an explicit integrator stable (see :func:`friction_damping_estimate`);
 ``|f_t| <= mu p A`` always.
 
 Broad phase: the slave samples are grouped into patches of at most
-``patch_size`` samples (median splits), each with a bounding sphere. A pair
-is skipped if the sphere of all its samples misses the master grid box; a
-patch is skipped when the trilinear ``phi`` at its centre exceeds
+``patch_size`` samples (median splits), runs of ``patches_per_cluster``
+patches into clusters, each with a bounding sphere. A pair is skipped if the
+sphere of all its samples misses the master grid box; a cluster or patch is
+skipped when the trilinear ``phi`` at its centre exceeds
 ``sqrt(3) * radius + screen``; this is exact because the trilinear
 interpolant of a 1-Lipschitz field has every partial derivative bounded by 1.
 Samples with trilinear ``phi > screen`` are skipped before the tricubic
-evaluation; ``screen`` (0.1 grid spacings) is above the trilinear bias of any
-surface with curvature radius over ~2 spacings.
+evaluation; ``screen`` (0.04 grid spacings) is above the trilinear bias of
+any convex master region with curvature radius over ~9 spacings (4.7 mm at
+the default 0.5 mm), so only sharper convex edges could lose a few microns of
+contact at their margin.
 
 Data form
 ---------
@@ -110,6 +113,11 @@ STAT_N_CONTACT = 10  # number of samples in contact
 N_STATS = 11
 
 _SQRT3 = math.sqrt(3.0)
+# Trilinear pre-screen margin for the tricubic path, in grid spacings. The
+# trilinear interpolant exceeds the field by at most ~3 h^2 kappa / 8 on a
+# convex surface of curvature kappa, so 0.04 h covers curvature radii down to
+# ~9 h (4.7 mm at h = 0.5 mm); concave surfaces are biased the safe way.
+_SCREEN_SPACINGS = 0.04
 
 
 def foundation_modulus_pa(elastic_modulus_pa: float, poissons_ratio: float) -> float:
@@ -185,6 +193,11 @@ class ContactModel:
     pair_radius_m : (n_pairs,) float64, m.
     pair_patch_start : (n_pairs + 1,) int64, patches of pair k are ``[start[k], start[k+1])``.
     pair_sample_start : (n_pairs + 1,) int64, samples of pair k likewise.
+    pair_cluster_start : (n_pairs + 1,) int64, clusters of pair k likewise.
+    cluster_centre_m : (n_clusters, 3) float64, m, slave frame; a cluster is a
+        run of consecutive patches with a bounding sphere of their samples.
+    cluster_radius_m : (n_clusters,) float64, m.
+    cluster_patch_start : (n_clusters + 1,) int64.
     patch_centre_m : (n_patches, 3) float64, m, slave frame.
     patch_radius_m : (n_patches,) float64, m.
     patch_sample_start : (n_patches + 1,) int64.
@@ -218,6 +231,10 @@ class ContactModel:
     pair_radius_m: np.ndarray
     pair_patch_start: np.ndarray
     pair_sample_start: np.ndarray
+    pair_cluster_start: np.ndarray
+    cluster_centre_m: np.ndarray
+    cluster_radius_m: np.ndarray
+    cluster_patch_start: np.ndarray
     patch_centre_m: np.ndarray
     patch_radius_m: np.ndarray
     patch_sample_start: np.ndarray
@@ -248,17 +265,31 @@ class ContactModel:
                 1.0 if self.interpolation == "cubic" else 0.0,
             ]
         )
+        def f64(*columns):
+            return np.ascontiguousarray(np.column_stack(columns), dtype=np.float64)
+
+        def i64(*columns):
+            return np.ascontiguousarray(np.column_stack(columns), dtype=np.int64)
+
+        # Packed, row-per-item copies for the kernel (few arguments, one cache
+        # line per sample); the named fields above stay the readable form.
         object.__setattr__(
             self,
             "kernel_args",
             (
-                self.grid_values_m, self.grid_offset, self.grid_shape, self.grid_origin_m,
-                self.grid_spacing_m, self.grid_screen_m,
-                self.pair_grid, self.pair_master_body, self.pair_slave_body, self.pair_law,
-                self.pair_foundation_modulus_pa, self.pair_thickness_m, self.pair_friction_coefficient,
-                self.pair_centre_m, self.pair_radius_m, self.pair_patch_start,
-                self.patch_centre_m, self.patch_radius_m, self.patch_sample_start,
-                self.sample_point_m, self.sample_normal, self.sample_area_m2, settings,
+                self.grid_values_m,
+                i64(self.grid_offset, self.grid_shape),
+                f64(self.grid_origin_m, self.grid_spacing_m, 1.0 / self.grid_spacing_m, self.grid_screen_m),
+                i64(self.pair_master_body, self.pair_slave_body, self.pair_grid, self.pair_law,
+                    self.pair_cluster_start[:-1], self.pair_cluster_start[1:]),
+                f64(self.pair_foundation_modulus_pa, self.pair_thickness_m, self.pair_friction_coefficient,
+                    self.pair_centre_m, self.pair_radius_m),
+                f64(self.cluster_centre_m, self.cluster_radius_m),
+                self.cluster_patch_start,
+                f64(self.patch_centre_m, self.patch_radius_m),
+                self.patch_sample_start,
+                f64(self.sample_point_m, self.sample_normal, self.sample_area_m2),
+                settings,
             ),
         )
 
@@ -521,7 +552,8 @@ def build_contact_model_from_meshes(
     cache_dir: str | os.PathLike | None = None,
     use_cache: bool = True,
     sample_edge_m: float | None = None,
-    patch_size: int = 32,
+    patch_size: int = 8,
+    patches_per_cluster: int = 8,
     interpolation: str = "cubic",
     friction_velocity_scale_m_per_s: float = 1e-4,
     nonlinear_cap_ratio: float = 0.9,
@@ -545,6 +577,8 @@ def build_contact_model_from_meshes(
         Subdivide the selected slave faces until no edge is longer than this.
     patch_size : int
         Maximum samples per broad-phase patch.
+    patches_per_cluster : int
+        Patches per cluster (the level above patches in the broad phase).
     interpolation : {'cubic', 'linear'}
         SDF interpolation in the kernel ('cubic': C1 Catmull-Rom).
     friction_velocity_scale_m_per_s : float, m/s
@@ -580,8 +614,8 @@ def build_contact_model_from_meshes(
         raise ValueError(f"friction_velocity_scale_m_per_s must be positive, got {friction_velocity_scale_m_per_s}")
     if not (0.0 < facing_width <= 1.0):
         raise ValueError(f"facing_width must be in (0, 1], got {facing_width}")
-    if patch_size < 1:
-        raise ValueError(f"patch_size must be >= 1, got {patch_size}")
+    if patch_size < 1 or patches_per_cluster < 1:
+        raise ValueError(f"patch_size and patches_per_cluster must be >= 1, got {patch_size}, {patches_per_cluster}")
     names = [p.name for p in pairs]
     if len(set(names)) != len(names):
         raise ValueError(f"contact pair names must be unique, got {names}")
@@ -594,6 +628,7 @@ def build_contact_model_from_meshes(
     rows: dict[str, list[Any]] = {key: [] for key in (
         "compartment", "master", "slave", "grid", "law", "modulus", "thickness", "mu", "centre", "radius")}
     patch_centres, patch_radii, patch_counts, pair_patch_counts = [], [], [], []
+    cluster_centres, cluster_radii, cluster_counts, pair_cluster_counts = [], [], [], []
     sample_points, sample_normals, sample_areas, pair_sample_counts = [], [], [], []
 
     for pair in pairs:
@@ -622,6 +657,13 @@ def build_contact_model_from_meshes(
             patch_radii.append(radius)
             patch_counts.append(end - start)
         pair_patch_counts.append(len(patches))
+        for first in range(0, len(patches), patches_per_cluster):
+            run = patches[first:first + patches_per_cluster]
+            centre, radius = _bounding_sphere(points[run[0][0]:run[-1][1]])
+            cluster_centres.append(centre)
+            cluster_radii.append(radius)
+            cluster_counts.append(len(run))
+        pair_cluster_counts.append(-(-len(patches) // patches_per_cluster))
         sample_points.append(points)
         sample_normals.append(normals)
         sample_areas.append(areas)
@@ -665,6 +707,10 @@ def build_contact_model_from_meshes(
         pair_centre_m=f64(rows["centre"], (-1, 3)),
         pair_radius_m=f64(rows["radius"]),
         pair_patch_start=starts(pair_patch_counts),
+        pair_cluster_start=starts(pair_cluster_counts),
+        cluster_centre_m=f64(cluster_centres, (-1, 3)),
+        cluster_radius_m=f64(cluster_radii),
+        cluster_patch_start=starts(cluster_counts),
         pair_sample_start=starts(pair_sample_counts),
         patch_centre_m=f64(patch_centres, (-1, 3)),
         patch_radius_m=f64(patch_radii),
@@ -678,7 +724,7 @@ def build_contact_model_from_meshes(
         grid_origin_m=f64([g.origin_m for g in grids], (-1, 3)),
         grid_spacing_m=f64([g.spacing_m for g in grids]),
         grid_band_m=f64([g.band_m for g in grids]),
-        grid_screen_m=f64([0.1 * g.spacing_m if interpolation == "cubic" else 0.0 for g in grids]),
+        grid_screen_m=f64([_SCREEN_SPACINGS * g.spacing_m if interpolation == "cubic" else 0.0 for g in grids]),
         interpolation=interpolation,
         friction_velocity_scale_m_per_s=float(friction_velocity_scale_m_per_s),
         nonlinear_cap_ratio=float(nonlinear_cap_ratio),
@@ -763,44 +809,81 @@ def _pressure(law, modulus, thickness, cap, depth):
 
 
 @njit(cache=True)
+def _trilinear_index(values, off, nx, ny, nz, u, v, w):
+    """Trilinear value at grid-index coordinates, clamped to the grid box."""
+    u = min(max(u, 0.0), nx - 1.0)
+    v = min(max(v, 0.0), ny - 1.0)
+    w = min(max(w, 0.0), nz - 1.0)
+    return _trilinear_inside(values, off, ny, nz, u, v, w, min(int(u), nx - 2), min(int(v), ny - 2),
+                             min(int(w), nz - 2))
+
+
+@njit(cache=True)
+def _trilinear_inside(values, off, ny, nz, u, v, w, i, j, k):
+    """Trilinear value in cell (i, j, k) at index coordinates (u, v, w); no clamping."""
+    tx = u - i
+    ty = v - j
+    tz = w - k
+    sx = ny * nz
+    base = off + i * sx + j * nz + k
+    c000 = values[base]
+    c001 = values[base + 1]
+    c010 = values[base + nz]
+    c011 = values[base + nz + 1]
+    c100 = values[base + sx]
+    c101 = values[base + sx + 1]
+    c110 = values[base + sx + nz]
+    c111 = values[base + sx + nz + 1]
+    c00 = c000 + tz * (c001 - c000)
+    c01 = c010 + tz * (c011 - c010)
+    c10 = c100 + tz * (c101 - c100)
+    c11 = c110 + tz * (c111 - c110)
+    c0 = c00 + ty * (c01 - c00)
+    c1 = c10 + ty * (c11 - c10)
+    return c0 + tx * (c1 - c0)
+
+
+@njit(cache=True)
 def contact_kernel(
-    grid_values, grid_offset, grid_shape, grid_origin, grid_spacing, grid_screen,
-    pair_grid, pair_master, pair_slave, pair_law, pair_modulus, pair_thickness, pair_mu,
-    pair_centre, pair_radius, pair_patch_start,
-    patch_centre, patch_radius, patch_sample_start,
-    sample_point, sample_normal, sample_area, settings,
+    grid_values, grid_int, grid_real, pair_int, pair_real,
+    cluster_real, cluster_patch_start, patch_real, patch_sample_start, sample_real, settings,
     R, p, v, w, force_out, moment_out, stats_out,
 ):
     """Accumulate contact wrenches of all pairs; fill per-pair stats.
 
-    The first 23 arguments are ``ContactModel.kernel_args``; then
-    R (n_bodies, 3, 3), p (n_bodies, 3) m, v (n_bodies, 3) m/s,
-    w (n_bodies, 3) rad/s; outputs force_out (n_bodies, 3) N and
+    The first 11 arguments are ``ContactModel.kernel_args`` (packed rows:
+    grid_int [offset, nx, ny, nz]; grid_real [ox, oy, oz, h, 1/h, screen];
+    pair_int [master, slave, grid, law, first cluster, end cluster];
+    pair_real [K, h_layer, mu, cx, cy, cz, radius]; cluster_real and
+    patch_real [cx, cy, cz, radius]; sample_real [x, y, z, nx, ny, nz, area],
+    slave frame, SI). Then R (n_bodies, 3, 3), p (n_bodies, 3) m,
+    v (n_bodies, 3) m/s, w (n_bodies, 3) rad/s; force_out (n_bodies, 3) N and
     moment_out (n_bodies, 3) N m about body origins are **added to**;
-    stats_out (n_pairs, N_STATS) is overwritten. No checks: callers
-    validate once (see :func:`contact_wrenches`).
+    stats_out (n_pairs, N_STATS) is overwritten. No checks: callers validate
+    once (see :func:`contact_wrenches`).
     """
     v_scale = settings[0]
     cap = settings[1]
     facing_width = settings[2]
     cubic = settings[3] > 0.5
-    n_pairs = pair_grid.shape[0]
+    n_pairs = pair_int.shape[0]
     for k in range(n_pairs):
         for c in range(stats_out.shape[1]):
             stats_out[k, c] = 0.0
-        m = pair_master[k]
-        s = pair_slave[k]
-        g = pair_grid[k]
-        off = grid_offset[g]
-        nx = grid_shape[g, 0]
-        ny = grid_shape[g, 1]
-        nz = grid_shape[g, 2]
-        ox = grid_origin[g, 0]
-        oy = grid_origin[g, 1]
-        oz = grid_origin[g, 2]
-        h = grid_spacing[g]
-        screen = grid_screen[g]
-        # slave -> master frame: x_m = A x_s + t
+        m = pair_int[k, 0]
+        s = pair_int[k, 1]
+        g = pair_int[k, 2]
+        off = grid_int[g, 0]
+        nx = grid_int[g, 1]
+        ny = grid_int[g, 2]
+        nz = grid_int[g, 3]
+        ox = grid_real[g, 0]
+        oy = grid_real[g, 1]
+        oz = grid_real[g, 2]
+        h = grid_real[g, 3]
+        inv_h = grid_real[g, 4]
+        screen = grid_real[g, 5]
+        # slave -> master frame: x_m = A x_s + t, A = R_m^T R_s
         a00 = R[m, 0, 0] * R[s, 0, 0] + R[m, 1, 0] * R[s, 1, 0] + R[m, 2, 0] * R[s, 2, 0]
         a01 = R[m, 0, 0] * R[s, 0, 1] + R[m, 1, 0] * R[s, 1, 1] + R[m, 2, 0] * R[s, 2, 1]
         a02 = R[m, 0, 0] * R[s, 0, 2] + R[m, 1, 0] * R[s, 1, 2] + R[m, 2, 0] * R[s, 2, 2]
@@ -817,20 +900,41 @@ def contact_kernel(
         ty = R[m, 0, 1] * dpx + R[m, 1, 1] * dpy + R[m, 2, 1] * dpz
         tz = R[m, 0, 2] * dpx + R[m, 1, 2] * dpy + R[m, 2, 2] * dpz
 
-        # broad phase: sample bounding sphere against the master grid box
-        cx = a00 * pair_centre[k, 0] + a01 * pair_centre[k, 1] + a02 * pair_centre[k, 2] + tx
-        cy = a10 * pair_centre[k, 0] + a11 * pair_centre[k, 1] + a12 * pair_centre[k, 2] + ty
-        cz = a20 * pair_centre[k, 0] + a21 * pair_centre[k, 1] + a22 * pair_centre[k, 2] + tz
+        # the same map into grid-index coordinates: u = B x_s + t_u
+        b00 = a00 * inv_h
+        b01 = a01 * inv_h
+        b02 = a02 * inv_h
+        b10 = a10 * inv_h
+        b11 = a11 * inv_h
+        b12 = a12 * inv_h
+        b20 = a20 * inv_h
+        b21 = a21 * inv_h
+        b22 = a22 * inv_h
+        tu = (tx - ox) * inv_h
+        tv = (ty - oy) * inv_h
+        tw = (tz - oz) * inv_h
+        u_hi = nx - 1.0
+        v_hi = ny - 1.0
+        w_hi = nz - 1.0
+
+        # broad phase 1: bounding sphere of all samples against the grid box
+        pcx = pair_real[k, 3]
+        pcy = pair_real[k, 4]
+        pcz = pair_real[k, 5]
+        cx = a00 * pcx + a01 * pcy + a02 * pcz + tx
+        cy = a10 * pcx + a11 * pcy + a12 * pcz + ty
+        cz = a20 * pcx + a21 * pcy + a22 * pcz + tz
         ex = max(ox - cx, 0.0, cx - (ox + h * (nx - 1)))
         ey = max(oy - cy, 0.0, cy - (oy + h * (ny - 1)))
         ez = max(oz - cz, 0.0, cz - (oz + h * (nz - 1)))
-        if ex * ex + ey * ey + ez * ez > pair_radius[k] * pair_radius[k]:
+        radius = pair_real[k, 6]
+        if ex * ex + ey * ey + ez * ez > radius * radius:
             continue
 
-        law = pair_law[k]
-        modulus = pair_modulus[k]
-        thickness = pair_thickness[k]
-        mu = pair_mu[k]
+        law = pair_int[k, 3]
+        modulus = pair_real[k, 0]
+        thickness = pair_real[k, 1]
+        mu = pair_real[k, 2]
         fx_sum = 0.0
         fy_sum = 0.0
         fz_sum = 0.0
@@ -842,115 +946,136 @@ def contact_kernel(
         copy_ = 0.0
         copz = 0.0
         count = 0
-        fmx = 0.0
-        fmy = 0.0
-        fmz = 0.0
         msx = 0.0
         msy = 0.0
         msz = 0.0
         mmx = 0.0
         mmy = 0.0
         mmz = 0.0
-        for q in range(pair_patch_start[k], pair_patch_start[k + 1]):
-            qx = a00 * patch_centre[q, 0] + a01 * patch_centre[q, 1] + a02 * patch_centre[q, 2] + tx
-            qy = a10 * patch_centre[q, 0] + a11 * patch_centre[q, 1] + a12 * patch_centre[q, 2] + ty
-            qz = a20 * patch_centre[q, 0] + a21 * patch_centre[q, 1] + a22 * patch_centre[q, 2] + tz
-            phi_c = sdf.interp_linear(grid_values, off, nx, ny, nz, ox, oy, oz, h, qx, qy, qz)
-            if phi_c - _SQRT3 * patch_radius[q] > screen:
+        for cl in range(pair_int[k, 4], pair_int[k, 5]):
+            # broad phase 2 and 3: clusters, then patches. The trilinear field
+            # has |d phi / d x_i| <= 1, so phi > phi(c) - sqrt(3) r in the sphere.
+            bx = cluster_real[cl, 0]
+            by = cluster_real[cl, 1]
+            bz = cluster_real[cl, 2]
+            phi_c = _trilinear_index(
+                grid_values, off, nx, ny, nz,
+                b00 * bx + b01 * by + b02 * bz + tu,
+                b10 * bx + b11 * by + b12 * bz + tv,
+                b20 * bx + b21 * by + b22 * bz + tw,
+            )
+            if phi_c - _SQRT3 * cluster_real[cl, 3] > screen:
                 continue
-            for n in range(patch_sample_start[q], patch_sample_start[q + 1]):
-                sx = sample_point[n, 0]
-                sy = sample_point[n, 1]
-                sz = sample_point[n, 2]
-                xm = a00 * sx + a01 * sy + a02 * sz + tx
-                ym = a10 * sx + a11 * sy + a12 * sz + ty
-                zm = a20 * sx + a21 * sy + a22 * sz + tz
-                phi_l = sdf.interp_linear(grid_values, off, nx, ny, nz, ox, oy, oz, h, xm, ym, zm)
-                if phi_l > screen:
+            for q in range(cluster_patch_start[cl], cluster_patch_start[cl + 1]):
+                bx = patch_real[q, 0]
+                by = patch_real[q, 1]
+                bz = patch_real[q, 2]
+                phi_patch = _trilinear_index(
+                    grid_values, off, nx, ny, nz,
+                    b00 * bx + b01 * by + b02 * bz + tu,
+                    b10 * bx + b11 * by + b12 * bz + tv,
+                    b20 * bx + b21 * by + b22 * bz + tw,
+                )
+                reach = _SQRT3 * patch_real[q, 3]
+                if phi_patch - reach > screen:
                     continue
-                if cubic:
-                    phi, gx, gy, gz = sdf.interp_cubic_grad(
-                        grid_values, off, nx, ny, nz, ox, oy, oz, h, xm, ym, zm
-                    )
-                else:
-                    phi, gx, gy, gz = sdf._linear_grad(
-                        grid_values, off, nx, ny, nz, ox, oy, oz, h, xm, ym, zm
-                    )
-                if phi >= 0.0:
-                    continue
-                depth = -phi
-                # slave normal in the master frame
-                nsx = a00 * sample_normal[n, 0] + a01 * sample_normal[n, 1] + a02 * sample_normal[n, 2]
-                nsy = a10 * sample_normal[n, 0] + a11 * sample_normal[n, 1] + a12 * sample_normal[n, 2]
-                nsz = a20 * sample_normal[n, 0] + a21 * sample_normal[n, 1] + a22 * sample_normal[n, 2]
-                gnorm = np.sqrt(gx * gx + gy * gy + gz * gz)
-                if gnorm < 0.5:
-                    # beyond the exact band (penetration >~ band): no field
-                    # direction left; push the slave back along its normal
-                    gx = -nsx
-                    gy = -nsy
-                    gz = -nsz
-                else:
-                    gx /= gnorm
-                    gy /= gnorm
-                    gz /= gnorm
-                facing = -(nsx * gx + nsy * gy + nsz * gz) / facing_width
-                if facing <= 0.0:
-                    continue
-                if facing > 1.0:
-                    facing = 1.0
-                pressure = facing * _pressure(law, modulus, thickness, cap, depth)
-                area = sample_area[n]
-                fn = pressure * area
-                # master normal and sample point in the world frame
-                nwx = R[m, 0, 0] * gx + R[m, 0, 1] * gy + R[m, 0, 2] * gz
-                nwy = R[m, 1, 0] * gx + R[m, 1, 1] * gy + R[m, 1, 2] * gz
-                nwz = R[m, 2, 0] * gx + R[m, 2, 1] * gy + R[m, 2, 2] * gz
-                rsx = R[s, 0, 0] * sx + R[s, 0, 1] * sy + R[s, 0, 2] * sz
-                rsy = R[s, 1, 0] * sx + R[s, 1, 1] * sy + R[s, 1, 2] * sz
-                rsz = R[s, 2, 0] * sx + R[s, 2, 1] * sy + R[s, 2, 2] * sz
-                xw = rsx + p[s, 0]
-                yw = rsy + p[s, 1]
-                zw = rsz + p[s, 2]
-                rmx = xw - p[m, 0]
-                rmy = yw - p[m, 1]
-                rmz = zw - p[m, 2]
-                fx = fn * nwx
-                fy = fn * nwy
-                fz = fn * nwz
-                if mu > 0.0:
-                    ux = (v[s, 0] + w[s, 1] * rsz - w[s, 2] * rsy) - (v[m, 0] + w[m, 1] * rmz - w[m, 2] * rmy)
-                    uy = (v[s, 1] + w[s, 2] * rsx - w[s, 0] * rsz) - (v[m, 1] + w[m, 2] * rmx - w[m, 0] * rmz)
-                    uz = (v[s, 2] + w[s, 0] * rsy - w[s, 1] * rsx) - (v[m, 2] + w[m, 0] * rmy - w[m, 1] * rmx)
-                    un = ux * nwx + uy * nwy + uz * nwz
-                    ux -= un * nwx
-                    uy -= un * nwy
-                    uz -= un * nwz
-                    speed = np.sqrt(ux * ux + uy * uy + uz * uz)
-                    if speed > 0.0:
-                        scale = -mu * fn * np.tanh(speed / v_scale) / speed
-                        fx += scale * ux
-                        fy += scale * uy
-                        fz += scale * uz
-                fx_sum += fx
-                fy_sum += fy
-                fz_sum += fz
-                msx += rsy * fz - rsz * fy
-                msy += rsz * fx - rsx * fz
-                msz += rsx * fy - rsy * fx
-                mmx += rmy * fz - rmz * fy
-                mmy += rmz * fx - rmx * fz
-                mmz += rmx * fy - rmy * fx
-                normal_sum += fn
-                area_sum += area
-                if pressure > peak:
-                    peak = pressure
-                if depth > deepest:
-                    deepest = depth
-                copx += fn * xw
-                copy_ += fn * yw
-                copz += fn * zw
-                count += 1
+                # every sample of a patch this deep passes the screen: skip it
+                screened = phi_patch + reach > screen
+                for n in range(patch_sample_start[q], patch_sample_start[q + 1]):
+                    sx = sample_real[n, 0]
+                    sy = sample_real[n, 1]
+                    sz = sample_real[n, 2]
+                    u = b00 * sx + b01 * sy + b02 * sz + tu
+                    vv = b10 * sx + b11 * sy + b12 * sz + tv
+                    ww = b20 * sx + b21 * sy + b22 * sz + tw
+                    # outside the grid box the field is +band: never in contact
+                    if not (0.0 <= u < u_hi and 0.0 <= vv < v_hi and 0.0 <= ww < w_hi):
+                        continue
+                    if screened and _trilinear_inside(
+                        grid_values, off, ny, nz, u, vv, ww, int(u), int(vv), int(ww)
+                    ) > screen:
+                        continue
+                    if cubic:
+                        phi, gx, gy, gz = sdf.cubic_grad_index(grid_values, off, nx, ny, nz, u, vv, ww)
+                    else:
+                        phi, gx, gy, gz = sdf._linear_grad(
+                            grid_values, off, nx, ny, nz, 0.0, 0.0, 0.0, 1.0, u, vv, ww
+                        )
+                    if phi >= 0.0:
+                        continue
+                    depth = -phi
+                    # slave normal in the master frame
+                    nsx = a00 * sample_real[n, 3] + a01 * sample_real[n, 4] + a02 * sample_real[n, 5]
+                    nsy = a10 * sample_real[n, 3] + a11 * sample_real[n, 4] + a12 * sample_real[n, 5]
+                    nsz = a20 * sample_real[n, 3] + a21 * sample_real[n, 4] + a22 * sample_real[n, 5]
+                    gnorm = np.sqrt(gx * gx + gy * gy + gz * gz)  # per index step
+                    if gnorm < 0.5 * h:
+                        # beyond the exact band (penetration >~ band): no field
+                        # direction left; push the slave back along its normal
+                        gx = -nsx
+                        gy = -nsy
+                        gz = -nsz
+                    else:
+                        gx /= gnorm
+                        gy /= gnorm
+                        gz /= gnorm
+                    facing = -(nsx * gx + nsy * gy + nsz * gz) / facing_width
+                    if facing <= 0.0:
+                        continue
+                    if facing > 1.0:
+                        facing = 1.0
+                    pressure = facing * _pressure(law, modulus, thickness, cap, depth)
+                    area = sample_real[n, 6]
+                    fn = pressure * area
+                    # master normal and sample point in the world frame
+                    nwx = R[m, 0, 0] * gx + R[m, 0, 1] * gy + R[m, 0, 2] * gz
+                    nwy = R[m, 1, 0] * gx + R[m, 1, 1] * gy + R[m, 1, 2] * gz
+                    nwz = R[m, 2, 0] * gx + R[m, 2, 1] * gy + R[m, 2, 2] * gz
+                    rsx = R[s, 0, 0] * sx + R[s, 0, 1] * sy + R[s, 0, 2] * sz
+                    rsy = R[s, 1, 0] * sx + R[s, 1, 1] * sy + R[s, 1, 2] * sz
+                    rsz = R[s, 2, 0] * sx + R[s, 2, 1] * sy + R[s, 2, 2] * sz
+                    xw = rsx + p[s, 0]
+                    yw = rsy + p[s, 1]
+                    zw = rsz + p[s, 2]
+                    rmx = xw - p[m, 0]
+                    rmy = yw - p[m, 1]
+                    rmz = zw - p[m, 2]
+                    fx = fn * nwx
+                    fy = fn * nwy
+                    fz = fn * nwz
+                    if mu > 0.0:
+                        ux = (v[s, 0] + w[s, 1] * rsz - w[s, 2] * rsy) - (v[m, 0] + w[m, 1] * rmz - w[m, 2] * rmy)
+                        uy = (v[s, 1] + w[s, 2] * rsx - w[s, 0] * rsz) - (v[m, 1] + w[m, 2] * rmx - w[m, 0] * rmz)
+                        uz = (v[s, 2] + w[s, 0] * rsy - w[s, 1] * rsx) - (v[m, 2] + w[m, 0] * rmy - w[m, 1] * rmx)
+                        un = ux * nwx + uy * nwy + uz * nwz
+                        ux -= un * nwx
+                        uy -= un * nwy
+                        uz -= un * nwz
+                        speed = np.sqrt(ux * ux + uy * uy + uz * uz)
+                        if speed > 0.0:
+                            scale = -mu * fn * np.tanh(speed / v_scale) / speed
+                            fx += scale * ux
+                            fy += scale * uy
+                            fz += scale * uz
+                    fx_sum += fx
+                    fy_sum += fy
+                    fz_sum += fz
+                    msx += rsy * fz - rsz * fy
+                    msy += rsz * fx - rsx * fz
+                    msz += rsx * fy - rsy * fx
+                    mmx += rmy * fz - rmz * fy
+                    mmy += rmz * fx - rmx * fz
+                    mmz += rmx * fy - rmy * fx
+                    normal_sum += fn
+                    area_sum += area
+                    if pressure > peak:
+                        peak = pressure
+                    if depth > deepest:
+                        deepest = depth
+                    copx += fn * xw
+                    copy_ += fn * yw
+                    copz += fn * zw
+                    count += 1
         if count == 0:
             continue
         force_out[s, 0] += fx_sum

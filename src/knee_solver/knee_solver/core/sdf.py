@@ -742,19 +742,17 @@ def _cubic_block(values, base, sx, sy, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3,
 
 
 @njit(cache=True)
-def interp_cubic_grad(values, offset, nx, ny, nz, ox, oy, oz, h, x, y, z):
-    """Catmull-Rom tricubic value and gradient (C1), clamped to the grid box.
+def cubic_grad_index(values, offset, nx, ny, nz, u, v, w):
+    """Catmull-Rom tricubic value and gradient at grid-index coordinates (u, v, w).
 
-    Arguments as :func:`interp_linear`. Stencil indices beyond the grid are
-    clamped to the boundary nodes (all ``+band`` by construction).
+    ``u = (x - ox) / h`` etc., clamped by the caller to ``[0, n - 1]``.
+    Stencil indices beyond the grid are clamped to the boundary nodes (all
+    ``+band`` by construction).
 
     Returns
     -------
-    (value, gx, gy, gz) : floats, m and dimensionless
+    (value, gu, gv, gw) : value in m, gradient per index step (m); divide by h
     """
-    u = min(max((x - ox) / h, 0.0), nx - 1.0)
-    v = min(max((y - oy) / h, 0.0), ny - 1.0)
-    w = min(max((z - oz) / h, 0.0), nz - 1.0)
     i = min(int(u), nx - 2)
     j = min(int(v), ny - 2)
     k = min(int(w), nz - 2)
@@ -768,7 +766,7 @@ def interp_cubic_grad(values, offset, nx, ny, nz, ox, oy, oz, h, x, y, z):
             wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3, wy0, wy1, wy2, wy3, dy0, dy1, dy2, dy3,
             wz0, wz1, wz2, wz3, dz0, dz1, dz2, dz3,
         )
-        return value, gx / h, gy / h, gz / h
+        return value, gx, gy, gz
     # next to the grid boundary: clamp every stencil index
     wx = (wx0, wx1, wx2, wx3)
     dxs = (dx0, dx1, dx2, dx3)
@@ -791,7 +789,25 @@ def interp_cubic_grad(values, offset, nx, ny, nz, ox, oy, oz, h, x, y, z):
                 gx += dxs[a] * wy[b] * wz[c] * f
                 gy += wx[a] * dys[b] * wz[c] * f
                 gz += wx[a] * wy[b] * dzs[c] * f
-    return value, gx / h, gy / h, gz / h
+    return value, gx, gy, gz
+
+
+@njit(cache=True)
+def interp_cubic_grad(values, offset, nx, ny, nz, ox, oy, oz, h, x, y, z):
+    """Catmull-Rom tricubic value and gradient (C1), clamped to the grid box.
+
+    Arguments as :func:`interp_linear`. Stencil indices beyond the grid are
+    clamped to the boundary nodes (all ``+band`` by construction).
+
+    Returns
+    -------
+    (value, gx, gy, gz) : floats, m and dimensionless
+    """
+    u = min(max((x - ox) / h, 0.0), nx - 1.0)
+    v = min(max((y - oy) / h, 0.0), ny - 1.0)
+    w = min(max((z - oz) / h, 0.0), nz - 1.0)
+    value, gu, gv, gw = cubic_grad_index(values, offset, nx, ny, nz, u, v, w)
+    return value, gu / h, gv / h, gw / h
 
 
 @njit(cache=True)
