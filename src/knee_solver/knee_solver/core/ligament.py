@@ -558,6 +558,7 @@ def relax_nodes_kernel(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start
     n_f = fibre_bundle.shape[0]
     n_bd = bundle_fibre_start.shape[0]
     zeros_b = np.zeros((n_b, 3))
+    zeros_n = np.zeros((n_nodes, 3))       # dashpots off: equilibrium residual is elastic
     node_v = np.zeros((n_nodes, 3))
     node_f = np.zeros((n_nodes, 3))
     bf = np.zeros((n_b, 3))
@@ -582,7 +583,7 @@ def relax_nodes_kernel(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start
                         triangle_points, triangle_dm_inv, triangle_area, triangle_mu,
                         triangle_thickness, segment_points, segment_fibre, segment_slack,
                         dashpot_points, dashpot_c, contact_point, contact_surface, contact_k,
-                        R, p, zeros_b, zeros_b, node_x, node_v, bf, bm, node_f, fl, fs, ff,
+                        R, p, zeros_b, zeros_b, node_x, zeros_n, bf, bm, node_f, fl, fs, ff,
                         bl, bs, bfo)
         residual = 0.0
         for n in range(n_nodes):
@@ -774,9 +775,9 @@ def build_ligament_model_from_bundles(bundles: Sequence, surfaces=(), *,
                     if _inside(s, x):
                         raise ValueError(f"{who}: fibre {f} {label} point lies inside "
                                          f"wrapping surface {s.name!r} at the reference pose")
-            if all(s.kind != "ellipsoid" for s in wraps):
+            if rep == "spring" or all(s.kind != "ellipsoid" for s in wraps):
                 l_ref = wrap_path(O[f], I[f], wraps).length_m
-            else:          # membrane over an ellipsoid: straight chord
+            else:   # sheet over an ellipsoid (any aspect): the straight chord
                 l_ref = float(np.linalg.norm(I[f] - O[f]))
             fib["bundle"].append(bi_)
             fib["membrane"].append(rep == "fibre_reinforced")
@@ -917,7 +918,11 @@ class _MembraneBuilder:
         k_edge = np.concatenate([seg_k, np.full(sheet.dashpots.shape[0] - n_long, seg_k.max())])
         m_edge = np.maximum(m_pt[sheet.dashpots[:, 0]], m_pt[sheet.dashpots[:, 1]])
         L["dash"].extend(sheet.dashpots + base)
-        L["dash_seg"].extend(2.0 * p.node_damping_ratio * np.sqrt(k_edge * m_edge))
+        # capped so the damping term stays explicit-stable at the step:
+        # Gershgorin on 4 edges per node gives 8 c dt / m <= 0.5
+        c_edge = np.minimum(2.0 * p.node_damping_ratio * np.sqrt(k_edge * m_edge),
+                            m_edge / (16.0 * p.stable_time_step_s))
+        L["dash_seg"].extend(c_edge)
         for s_row in contacts:
             for g in node_ids:
                 L["c_node"].append(base + g)
@@ -1104,11 +1109,9 @@ def ligament_wrenches_reference(model: LigamentModel, R, p, v, w, node_x=None,
         np.add.at(gf, tp[:, 0], -H[:, :, 0] - H[:, :, 1])
         # dashpots
         a, b = model.dashpot_points[:, 0], model.dashpot_points[:, 1]
-        d = gx[b] - gx[a]
-        u = d / np.linalg.norm(d, axis=1)[:, None]
-        fd = model.dashpot_n_s_per_m * np.einsum("ij,ij->i", u, gv[b] - gv[a])
-        np.add.at(gf, a, fd[:, None] * u)
-        np.add.at(gf, b, -fd[:, None] * u)
+        fd = model.dashpot_n_s_per_m[:, None] * (gv[b] - gv[a])
+        np.add.at(gf, a, fd)
+        np.add.at(gf, b, -fd)
         # contact
         for g, s, k in zip(model.contact_point, model.contact_surface,
                            model.contact_stiffness_n_per_m):

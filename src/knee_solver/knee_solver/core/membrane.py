@@ -29,9 +29,14 @@ Mechanics (all forces balanced internally or against the bodies):
 - Contact: each interior node against each wrapping surface of the bundle
   (sphere, cylinder, ellipsoid), linear penalty ``contact_stiffness_n_per_m``
   along the outward normal; the reaction goes to the surface's body.
-- Numerical damping: a dashpot along every longitudinal and transverse
-  edge, ``c = 2 zeta sqrt(k_segment m_node)``, internal (frame-invariant,
-  force-balanced), so light nodes settle without damping rigid motion.
+- Numerical damping: a dashpot on the relative velocity (full vector, so
+  out-of-plane flutter of the taut sheet is damped too) of the two ends of
+  every longitudinal and transverse edge, ``c = 2 zeta sqrt(k_segment
+  m_node)``, capped at ``m_node / (16 stable_time_step_s)`` so the damping
+  term stays explicit-stable. The pair forces are equal and opposite, so force balance holds
+  and translation is not resisted; a rigid rotation of the sheet at omega is
+  resisted by couples of order ``c omega l_edge`` per edge (about 0.05 N at
+  1 rad/s for a 3000 N/strain bundle), negligible next to the fibre forces.
 - Mass scaling (chapter 2.4): ``m_node = max(tissue mass share,
   k_node * stable_time_step_s**2)``, with ``k_node`` the sum of the node's
   segment, contact and membrane stiffnesses; by Gershgorin this keeps the
@@ -69,7 +74,7 @@ class MembraneParams:
     thickness_m: float = 1.0e-3
     contact_stiffness_n_per_m: float = 5.0e5
     stable_time_step_s: float = 1.0e-4
-    node_damping_ratio: float = 0.2
+    node_damping_ratio: float = 0.1
 
     def __post_init__(self):
         checks = (("n_segments", self.n_segments >= 2),
@@ -259,22 +264,11 @@ def accumulate_membrane_forces(gp_x, gp_v, gp_f, tri_points, tri_dm_inv, tri_are
             gp_f[i0, k] -= h1 + h2
     for d in range(dash_points.shape[0]):
         a, b = dash_points[d, 0], dash_points[d, 1]
-        dx0 = gp_x[b, 0] - gp_x[a, 0]
-        dx1 = gp_x[b, 1] - gp_x[a, 1]
-        dx2 = gp_x[b, 2] - gp_x[a, 2]
-        ln = np.sqrt(dx0 * dx0 + dx1 * dx1 + dx2 * dx2)
-        if ln < 1e-15:
-            continue
-        u0, u1, u2 = dx0 / ln, dx1 / ln, dx2 / ln
-        rate = (u0 * (gp_v[b, 0] - gp_v[a, 0]) + u1 * (gp_v[b, 1] - gp_v[a, 1])
-                + u2 * (gp_v[b, 2] - gp_v[a, 2]))
-        f = dash_c[d] * rate
-        gp_f[a, 0] += f * u0
-        gp_f[a, 1] += f * u1
-        gp_f[a, 2] += f * u2
-        gp_f[b, 0] -= f * u0
-        gp_f[b, 1] -= f * u1
-        gp_f[b, 2] -= f * u2
+        c = dash_c[d]
+        for k in range(3):
+            f = c * (gp_v[b, k] - gp_v[a, k])
+            gp_f[a, k] += f
+            gp_f[b, k] -= f
     normal = np.empty(3)
     for q in range(contact_point.shape[0]):
         g = contact_point[q]

@@ -2,20 +2,19 @@
 
 A wrapped fibre runs from its origin point P to its insertion point Q along
 the shortest path that stays outside each of its wrapping surfaces (an
-obstacle set: spheres and infinite cylinders, each fixed in a body).
+obstacle set: sphere, infinite cylinder or ellipsoid, each fixed in a body).
 The path is a chain of straight segments and surface arcs:
 
     P -> t_in[0] ~arc~ t_out[0] -> t_in[1] ~arc~ t_out[1] -> ... -> Q
 
 A surface whose straight sub-path misses it is inactive and contributes no
 points. Sphere and cylinder arcs are closed-form (great circle; helix found by
-developing the cylinder and its tangent planes into a plane). Several
-surfaces are resolved by block Gauss-Seidel sweeps: each surface is wrapped
-between the nearest active contact points of its neighbours. Ellipsoids are
-supported as contact obstacles of the fibre-reinforced membrane
-(:func:`surface_penetration`), not for geometric path wrapping: an iterative
-polyline geodesic was tried and its inscribed-chord discretisation proved
-ill-posed (nodes bunch and chords cut the surface), so it is not shipped.
+developing the cylinder and its tangent planes into a plane); the ellipsoid
+arc is a polyline of ``ELLIPSOID_NODES`` surface nodes relaxed by
+Gauss-Newton to the discrete shortest path (:func:`wrap_ellipsoid`), for
+semi-axis ratios up to ``ELLIPSOID_MAX_ASPECT``. Several surfaces are
+resolved by block Gauss-Seidel sweeps: each surface is wrapped between the
+nearest active contact points of its neighbours.
 
 Why geometric wrapping rather than mid-nodes integrated in time: no extra
 degrees of freedom or stability limit, and the frictionless contact force is
@@ -55,8 +54,16 @@ CYLINDER = 1
 ELLIPSOID = 2
 SURFACE_KINDS = {"sphere": SPHERE, "cylinder": CYLINDER, "ellipsoid": ELLIPSOID}
 
-#: Rows of the (unused by sphere and cylinder) node work array of the kernels.
-WORK_NODES = 4
+#: Surface nodes of the ellipsoid arc polyline (tangent points included).
+ELLIPSOID_NODES = 16
+WORK_NODES = ELLIPSOID_NODES
+#: Gauss-Newton iterations, relative length-change tolerance and Levenberg
+#: damping (relative) of the ellipsoid polyline relaxation.
+ELLIPSOID_MAX_ITERATIONS = 20
+ELLIPSOID_TOLERANCE = 1e-10
+ELLIPSOID_DAMPING = 1e-6
+#: Largest semi-axis ratio accepted for geometric ellipsoid wrapping.
+ELLIPSOID_MAX_ASPECT = 3.0
 #: Block Gauss-Seidel sweeps over the surfaces of a multi-surface path.
 MULTI_SURFACE_SWEEPS = 8
 #: Largest number of wrapping surfaces per fibre the kernels accept.
@@ -275,19 +282,263 @@ def _from_unit(u, centre, axes, radii, out):
 
 
 @njit(cache=True)
-def wrap_over_surface(kind, P, Q, centre, axis, axes, radius, radii, t_in, t_out, nodes):
-    """Dispatch to :func:`wrap_sphere` or :func:`wrap_cylinder`.
+def _project_to_surface(x, centre, axes, radii, horizon, u):
+    """Project x radially (unit-sphere space) onto the ellipsoid; with a
+    horizon point h (unit space, |h| > 1) also onto its horizon circle
+    {s : |s| = 1, s . h = 1}, so the segment from h to x is tangent."""
+    _to_unit(x, centre, axes, radii, u)
+    if horizon is not None:
+        hn = _norm(horizon)
+        d = _dot(u, horizon) / hn
+        rho = math.sqrt(max(0.0, 1.0 - 1.0 / (hn * hn)))
+        for k in range(3):
+            u[k] -= d * horizon[k] / hn
+        wn = _norm(u)
+        if wn < 1e-15:
+            _any_perpendicular(horizon, u)
+            wn = 1.0
+        for k in range(3):
+            u[k] = horizon[k] / (hn * hn) + rho * u[k] / wn
+    else:
+        un = _norm(u)
+        for k in range(3):
+            u[k] /= un
+    _from_unit(u, centre, axes, radii, x)
 
-    Ellipsoids are obstacles for the fibre-reinforced membrane (node
-    contact, :func:`surface_penetration`) but not for geometric path
-    wrapping; :func:`check_path_surfaces` rejects them before any kernel
-    runs, and this raises if one gets through.
+
+@njit(cache=True)
+def _polyline_length(P, Q, nodes):
+    n = nodes.shape[0]
+    total = _dist(nodes[0], P) + _dist(Q, nodes[n - 1])
+    for i in range(n - 1):
+        total += _dist(nodes[i + 1], nodes[i])
+    return total
+
+
+@njit(cache=True)
+def _tangent_basis(x, centre, axes, radii, horizon, u, basis, work):
+    """Tangent basis (3, 2) of a node: the surface tangent plane, or for an
+    end node the tangent of its horizon circle (second column zero)."""
+    _to_unit(x, centre, axes, radii, u)
+    nrm = work[0]
+    t1 = work[1]
+    t2 = work[2]
+    if horizon is None:
+        for k in range(3):
+            nrm[k] = (axes[k, 0] * u[0] / radii[0] + axes[k, 1] * u[1] / radii[1]
+                      + axes[k, 2] * u[2] / radii[2])
+        nn = _norm(nrm)
+        for k in range(3):
+            nrm[k] /= nn
+        _any_perpendicular(nrm, t1)
+        _cross(nrm, t1, t2)
+        for k in range(3):
+            basis[k, 0] = t1[k]
+            basis[k, 1] = t2[k]
+    else:
+        _cross(horizon, u, t2)
+        nrm[0], nrm[1], nrm[2] = 0.0, 0.0, 0.0
+        _from_unit(t2, nrm, axes, radii, t1)
+        tn = _norm(t1)
+        for k in range(3):
+            basis[k, 0] = t1[k] / tn
+            basis[k, 1] = 0.0
+
+
+@njit(cache=True)
+def _inv2(a, out):
+    det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+    out[0, 0] = a[1, 1] / det
+    out[1, 1] = a[0, 0] / det
+    out[0, 1] = -a[0, 1] / det
+    out[1, 0] = -a[1, 0] / det
+
+
+@njit(cache=True)
+def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
+    """Shortest path from P to Q outside an ellipsoid (iterative).
+
+    The arc is a polyline of ``nodes.shape[0]`` nodes on the surface. The
+    end nodes are kept on the horizons of P and Q (affine maps preserve
+    tangency, so in unit-sphere coordinates a horizon is the circle
+    ``s . p = 1``), which keeps the end spans tangent; interior nodes move
+    in their tangent planes. Nodes start from the affine image of the
+    unit-sphere solution; each iteration solves the block-tridiagonal
+    Gauss-Newton system of the polyline length in those tangent coordinates
+    (surface-curvature term dropped, Levenberg-damped by
+    ``ELLIPSOID_DAMPING`` against the nearly flat node-sliding direction),
+    retracts the nodes onto the surface and halves the step until the
+    length decreases; it stops when the length changes by less than
+    ``ELLIPSOID_TOLERANCE`` relative or after ``ELLIPSOID_MAX_ITERATIONS``.
+    The polyline is an inscribed chord approximation: for equal radii it is
+    shorter than the great-circle arc by a relative
+    ``(theta / (n - 1))**2 / 24``. Verified for semi-axis ratios up to 2
+    (the bundled specimens use 1.5); very elongated ellipsoids (ratio 5 and
+    more) are not reliably converged -- use a cylinder for those.
+
+    Parameters
+    ----------
+    P, Q : (3,) float64, m, world
+    centre : (3,) float64, m
+    axes : (3, 3) float64, columns are the semi-axis directions (world)
+    radii : (3,) float64, m
+    t_in, t_out : (3,) float64, m, filled with the first and last node
+    nodes : (n, 3) float64, m, work array (n >= 3), filled with the arc nodes
+
+    Returns
+    -------
+    wrapped : bool
+    arc_length_m : float, m, polyline length from t_in to t_out
     """
+    n = nodes.shape[0]
+    up = np.empty(3)
+    uq = np.empty(3)
+    _to_unit(P, centre, axes, radii, up)
+    _to_unit(Q, centre, axes, radii, uq)
+    s_in = np.empty(3)
+    s_out = np.empty(3)
+    m = np.empty(3)
+    theta, _, _ = _circle_wrap(up, uq, m, False, 1.0, s_in, s_out, m)
+    if theta <= 0.0:
+        return False, 0.0
+    e = np.empty(3)
+    _cross(m, s_in, e)
+    s = np.empty(3)
+    for i in range(n):
+        phi = theta * i / (n - 1)
+        c, sn = math.cos(phi), math.sin(phi)
+        for k in range(3):
+            s[k] = c * s_in[k] + sn * e[k]
+        _from_unit(s, centre, axes, radii, nodes[i])
+    basis = np.zeros((n, 3, 2))
+    diag = np.zeros((n, 2, 2))
+    off = np.zeros((n, 2, 2))          # off[i] couples node i to node i + 1
+    rhs = np.zeros((n, 2))
+    cprime = np.zeros((n, 2, 2))
+    dprime = np.zeros((n, 2))
+    step = np.zeros((n, 2))
+    trial = np.zeros((n, 3))
+    useg = np.zeros((n + 1, 3))
+    lseg = np.zeros(n + 1)
+    bu_in = np.zeros((n, 2))
+    bu_out = np.zeros((n, 2))
+    u = np.empty(3)
+    work = np.empty((3, 3))
+    minv = np.empty((2, 2))
+    tmp = np.empty((2, 2))
+    length = _polyline_length(P, Q, nodes)
+    for _iteration in range(ELLIPSOID_MAX_ITERATIONS):
+        for sgm in range(n + 1):
+            a = P if sgm == 0 else nodes[sgm - 1]
+            b = Q if sgm == n else nodes[sgm]
+            lv = max(_dist(b, a), 1e-15)
+            lseg[sgm] = lv
+            for k in range(3):
+                useg[sgm, k] = (b[k] - a[k]) / lv
+        scale = 0.0
+        for i in range(n):
+            hz = up if i == 0 else (uq if i == n - 1 else None)
+            _tangent_basis(nodes[i], centre, axes, radii, hz, u, basis[i], work)
+            for a_ in range(2):
+                bu_in[i, a_] = (basis[i, 0, a_] * useg[i, 0] + basis[i, 1, a_] * useg[i, 1]
+                                + basis[i, 2, a_] * useg[i, 2])
+                bu_out[i, a_] = (basis[i, 0, a_] * useg[i + 1, 0] + basis[i, 1, a_] * useg[i + 1, 1]
+                                 + basis[i, 2, a_] * useg[i + 1, 2])
+            for a_ in range(2):
+                rhs[i, a_] = -(bu_in[i, a_] - bu_out[i, a_])
+            for a_ in range(2):
+                for b_ in range(2):
+                    btb = (basis[i, 0, a_] * basis[i, 0, b_] + basis[i, 1, a_] * basis[i, 1, b_]
+                           + basis[i, 2, a_] * basis[i, 2, b_])
+                    diag[i, a_, b_] = ((btb - bu_in[i, a_] * bu_in[i, b_]) / lseg[i]
+                                       + (btb - bu_out[i, a_] * bu_out[i, b_]) / lseg[i + 1])
+            scale = max(scale, diag[i, 0, 0] + diag[i, 1, 1])
+        for i in range(n - 1):
+            lv = lseg[i + 1]
+            for a_ in range(2):
+                for b_ in range(2):
+                    btb = (basis[i, 0, a_] * basis[i + 1, 0, b_] + basis[i, 1, a_] * basis[i + 1, 1, b_]
+                           + basis[i, 2, a_] * basis[i + 1, 2, b_])
+                    off[i, a_, b_] = -(btb - bu_out[i, a_] * bu_in[i + 1, b_]) / lv
+        mu = ELLIPSOID_DAMPING * scale
+        for i in range(n):
+            diag[i, 0, 0] += mu
+            diag[i, 1, 1] += mu
+            if i == 0 or i == n - 1:
+                diag[i, 1, 1] = scale
+                diag[i, 0, 1] = 0.0
+                diag[i, 1, 0] = 0.0
+        # Block Thomas algorithm: diag[i] x_i + off[i] x_{i+1} + off[i-1]^T x_{i-1} = rhs[i].
+        for i in range(n):
+            for a_ in range(2):
+                for b_ in range(2):
+                    tmp[a_, b_] = diag[i, a_, b_]
+            dv0 = rhs[i, 0]
+            dv1 = rhs[i, 1]
+            if i > 0:
+                for a_ in range(2):
+                    for b_ in range(2):
+                        acc = 0.0
+                        for q in range(2):
+                            acc += off[i - 1, q, a_] * cprime[i - 1, q, b_]
+                        tmp[a_, b_] -= acc
+                dv0 -= off[i - 1, 0, 0] * dprime[i - 1, 0] + off[i - 1, 1, 0] * dprime[i - 1, 1]
+                dv1 -= off[i - 1, 0, 1] * dprime[i - 1, 0] + off[i - 1, 1, 1] * dprime[i - 1, 1]
+            _inv2(tmp, minv)
+            for a_ in range(2):
+                for b_ in range(2):
+                    cprime[i, a_, b_] = minv[a_, 0] * off[i, 0, b_] + minv[a_, 1] * off[i, 1, b_]
+            dprime[i, 0] = minv[0, 0] * dv0 + minv[0, 1] * dv1
+            dprime[i, 1] = minv[1, 0] * dv0 + minv[1, 1] * dv1
+        for i in range(n - 1, -1, -1):
+            step[i, 0] = dprime[i, 0]
+            step[i, 1] = dprime[i, 1]
+            if i < n - 1:
+                step[i, 0] -= cprime[i, 0, 0] * step[i + 1, 0] + cprime[i, 0, 1] * step[i + 1, 1]
+                step[i, 1] -= cprime[i, 1, 0] * step[i + 1, 0] + cprime[i, 1, 1] * step[i + 1, 1]
+        biggest = 0.0
+        for i in range(n):
+            biggest = max(biggest, abs(step[i, 0]), abs(step[i, 1]))
+        if biggest < 1e-14 * length:
+            break
+        # Retract onto the surface, halving until the length decreases.
+        t = 1.0
+        new_length = length
+        for _halving in range(20):
+            for i in range(n):
+                for k in range(3):
+                    trial[i, k] = nodes[i, k] + t * (basis[i, k, 0] * step[i, 0]
+                                                     + basis[i, k, 1] * step[i, 1])
+                hz = up if i == 0 else (uq if i == n - 1 else None)
+                _project_to_surface(trial[i], centre, axes, radii, hz, u)
+            new_length = _polyline_length(P, Q, trial)
+            if new_length <= length:
+                break
+            t *= 0.5
+        if new_length > length:
+            break
+        for i in range(n):
+            for k in range(3):
+                nodes[i, k] = trial[i, k]
+        change = length - new_length
+        length = new_length
+        if change < ELLIPSOID_TOLERANCE * length:
+            break
+    arc = length - _dist(nodes[0], P) - _dist(Q, nodes[n - 1])
+    for k in range(3):
+        t_in[k] = nodes[0, k]
+        t_out[k] = nodes[n - 1, k]
+    return True, arc
+
+
+@njit(cache=True)
+def wrap_over_surface(kind, P, Q, centre, axis, axes, radius, radii, t_in, t_out, nodes):
+    """Dispatch to :func:`wrap_sphere`, :func:`wrap_cylinder` or :func:`wrap_ellipsoid`."""
     if kind == SPHERE:
         return wrap_sphere(P, Q, centre, radius, t_in, t_out)
     if kind == CYLINDER:
         return wrap_cylinder(P, Q, centre, axis, radius, t_in, t_out)
-    raise ValueError("geometric wrapping supports sphere and cylinder surfaces only")
+    return wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes)
 
 
 @njit(cache=True)
@@ -452,10 +703,11 @@ def check_path_surfaces(surfaces, *, owner: str) -> None:
     for s in surfaces:
         check_surface(s, owner=owner)
         if s.kind == "ellipsoid":
-            raise ValueError(f"{owner}: wrapping surface {s.name!r} is an ellipsoid; spring "
-                             "ligaments wrap over spheres and cylinders only (use "
-                             "representation: fibre_reinforced, whose membrane nodes contact "
-                             "ellipsoids, or approximate it by a sphere or cylinder)")
+            radii = np.asarray(s.radii_m, dtype=np.float64)
+            if radii.max() / radii.min() > ELLIPSOID_MAX_ASPECT:
+                raise ValueError(f"{owner}: ellipsoid {s.name!r} has semi-axis ratio "
+                                 f"{radii.max() / radii.min():.2f} > {ELLIPSOID_MAX_ASPECT}; "
+                                 "geometric wrapping is not reliable there (use a cylinder)")
 
 
 def wrap_path(origin_m, insertion_m, surfaces, *, R_world_body=None, p_world_body_m=None,
