@@ -109,7 +109,7 @@ def _kernel_rate(model, state, *, min_time_s):
     moment = np.zeros((bodies.N_BODIES, 3))
     stats = np.zeros((model.n_pairs, contact.N_STATS))
     return _rate(lambda: contact.accumulate_contact_wrenches(model, R, p, v, w, force, moment, stats),
-                 min_time_s=min_time_s, repeats=5)
+                 min_time_s=min_time_s, repeats=9)
 
 
 def bench_pairs(models, poses, *, min_time_s):
@@ -176,7 +176,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter timings")
     args = parser.parse_args(argv)
-    min_time_s = 0.2 if args.quick else 0.5
+    min_time_s = 0.05 if args.quick else 0.2
     try:
         from knee_solver.core.specimen import bundled_specimen_path, load_specimen
 
@@ -213,7 +213,7 @@ def main(argv=None) -> int:
             for load in (300.0, 1000.0):
                 poses.append((f"~{load:.0f} N", [0.0, 0.0, -_depth_for_load(cubic, load)]))
         print_pair_rows(bench_pairs(models, poses, min_time_s=min_time_s))
-        print("(pair-evaluations per second = kernel calls per second on a one-pair model, best of 5;")
+        print("(pair-evaluations per second = kernel calls per second on a one-pair model, best of 9;")
         print(" the tibia slides at 5 mm/s so friction is evaluated; numpy ref = same computation, same grid)")
     return 0
 

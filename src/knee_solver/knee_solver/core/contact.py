@@ -7,7 +7,10 @@ any closed mesh, concave regions included) and a *slave* surface carrying an
 elastic layer (tibial insert, patellar button, cartilage). The slave surface
 is sampled once at build time: each sample is a face (after optional
 subdivision) with its centroid, unit outward normal and area, in the slave
-body frame. The master is represented by the narrow-band signed distance
+body frame. The faces sampled are those the pair's ``slave_region`` selects
+(``specimen.slave_face_mask``: centroid box and normal bounds); a pair
+without a region samples the faces that face the master at the reference
+pose (normal opposing the master's distance gradient there). The master is represented by the narrow-band signed distance
 field ``phi`` of its mesh (:mod:`knee_solver.core.sdf`) in the master body
 frame. At every evaluation a sample at world point ``x`` has penetration
 ``d = -phi(x)`` (positive inside the master) and, when ``d > 0``, pressure
@@ -533,8 +536,13 @@ def _slave_samples(
         grad[outer] = np.sign(phi[outer])[:, None] * offset / np.where(length > 0.0, length, 1.0)[:, None]
         phi[outer] = np.sign(phi[outer]) * np.maximum(length, np.abs(phi[outer]))
     grad_norm = np.linalg.norm(grad, axis=1)
-    facing = np.einsum("ij,ij->i", normals, grad) < -facing_cos_min * grad_norm
-    facing |= grad_norm == 0.0  # exactly on the surface: keep
+    if region:
+        # an explicit slave_region is the user's selection: keep all of it
+        # (faces may face the master only in other poses, e.g. a post vs cam)
+        facing = np.ones(len(points), dtype=bool)
+    else:
+        facing = np.einsum("ij,ij->i", normals, grad) < -facing_cos_min * grad_norm
+        facing |= grad_norm == 0.0  # exactly on the surface: keep
     if max_selection_distance_m is not None:
         facing &= np.abs(phi) <= max_selection_distance_m
     if not np.any(facing):
@@ -587,8 +595,11 @@ def build_contact_model_from_meshes(
     facing_width : float
         Width of the facing ramp in cos(angle), in (0, 1].
     facing_cos_min : float
-        Build-time selection: keep samples whose normal makes
-        ``n . grad(phi) < -facing_cos_min`` with the master at the reference pose.
+        Build-time selection for pairs without a ``slave_region``: keep the
+        samples whose normal makes ``n . grad(phi) < -facing_cos_min`` with the
+        master at the reference pose (faces that face the master). A pair with
+        a region keeps every face of it; back faces then cost only broad-phase
+        time and carry no load (facing ramp at run time).
     max_selection_distance_m : float, optional, m
         Build-time selection: drop samples farther than this from the master
         at the reference pose (beyond the SDF band the distance to the
