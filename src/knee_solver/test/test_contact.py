@@ -508,3 +508,23 @@ def test_bundled_ps_tka_contact_model_builds_and_loads(cache_dir):
         assert summary[name].normal_force_n > 0.0
         assert summary[name].force_n[2] < 0.0  # the femur pushes the insert down
     np.testing.assert_allclose(force.sum(axis=0), 0.0, atol=1e-9 * np.abs(force).max())
+
+
+def test_kernel_is_callable_from_a_jitted_solver_step(sphere_plane):
+    from numba import njit
+
+    @njit
+    def step(kernel_args, R, p, v, w, force, moment, stats):
+        force[:] = 0.0
+        moment[:] = 0.0
+        contact.contact_kernel(*kernel_args, R, p, v, w, force, moment, stats)
+
+    R, p, v, w = _state((0.0, 0.0, -1e-4))
+    force = np.zeros((N, 3))
+    moment = np.zeros((N, 3))
+    stats = np.zeros((sphere_plane.n_pairs, contact.N_STATS))
+    step(sphere_plane.kernel_args, R, p, v, w, force, moment, stats)
+    expected_force, expected_moment, expected_stats = contact.contact_wrenches(sphere_plane, R, p, v, w)
+    np.testing.assert_array_equal(force, expected_force)
+    np.testing.assert_array_equal(moment, expected_moment)
+    np.testing.assert_array_equal(stats, expected_stats.table)
