@@ -34,6 +34,7 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
+            "solver_node = knee_solver.ros.solver_node:main",
         ],
     },
 )

@@ -61,7 +61,7 @@ channels:
     integral_limit: 10.0
     setpoint_min: -30.0
     setpoint_max: 30.0
-  quadriceps:        # quadriceps actuator travel [m] along the femoral shaft, + extends the tendon clamp distally
+  quadriceps:        # quadriceps actuator travel [m] along the femoral shaft; + toward the hip: pulls the tendon, extends the knee
     mode: position
     kp: 0.5
     ki: 2.0

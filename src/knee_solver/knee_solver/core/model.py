@@ -526,6 +526,10 @@ class KneeModel:
         self.work = np.zeros(N_WORK)
         self.command = np.zeros(7)
 
+    def reset(self) -> None:
+        """Back to the mounting pose at t = 0, at rest, with zero commands."""
+        self._reset_state()
+
     def state_vector(self) -> np.ndarray:
         """(34,) float64: q, qd, patella COM, quaternion, v, w, actuator states (for determinism checks)."""
         return np.concatenate([self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
@@ -843,7 +847,8 @@ class KneeModel:
             "T_world_body": T,
             "tibiofemoral": kin.tibiofemoral_kinematics(T[FEMUR], T[TIBIA], self.frames),
             "patellofemoral": kin.patellofemoral_kinematics(T[FEMUR], T[PATELLA], self.frames, T[TIBIA]),
-            "ligaments": {"fibre_names": self.fibre_names, "length_m": fibres[:, 0].copy(),
+            "ligaments": {"fibre_names": self.fibre_names, "fibre_bundle": np.asarray(self.ligaments.bundle).copy(),
+                          "length_m": fibres[:, 0].copy(),
                           "strain": fibres[:, 1].copy(), "force_n": fibres[:, 2].copy(),
                           "bundle_names": self.bundle_names, "bundle_force_n": bundle_force},
             "contact": stats.by_compartment(),

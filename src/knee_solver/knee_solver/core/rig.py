@@ -219,8 +219,8 @@ _LINK_KEYS = ("mass_kg", "com_along_axis_m", "inertia_transverse_kg_m2", "inerti
 
 
 def default_rig_config_path() -> pathlib.Path:
-    """``knee_solver/config/kks_rig.yaml`` of this package."""
-    return pathlib.Path(__file__).resolve().parents[2] / "config" / "kks_rig.yaml"
+    """``knee_solver/config/kks_rig.yaml`` inside this Python package."""
+    return pathlib.Path(__file__).resolve().parents[1] / "config" / "kks_rig.yaml"
 
 
 def _number(raw, key: str, where: str, *, positive=False, nonnegative=False) -> float:
