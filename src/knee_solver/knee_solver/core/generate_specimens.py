@@ -181,10 +181,10 @@ def _wraps(dims: KneeDimensions) -> list[dict[str, Any]]:
     j = dims.joint_line_z_m
     return [
         {"name": "femur_medial_condyle", "body": "femur", "type": "ellipsoid",
-         "centre_m": _vec([cp[0] + 0.001, dims.condyle_y_m, j + 0.0045]),
+         "centre_m": _vec([cp[0] + 0.001, dims.condyle_y_m, j + 0.016]),
          "radii_m": _vec([0.024, 0.016, 0.016])},
         {"name": "femur_lateral_condyle", "body": "femur", "type": "ellipsoid",
-         "centre_m": _vec([cp[0] + 0.001, -dims.condyle_y_m, j + 0.0045]),
+         "centre_m": _vec([cp[0] + 0.001, -dims.condyle_y_m, j + 0.016]),
          "radii_m": _vec([0.024, 0.016, 0.016])},
         {"name": "femur_posterior_condyles", "body": "femur", "type": "cylinder",
          "centre_m": _vec([cp[0], 0.0, cp[1]]), "axis": [0.0, 1.0, 0.0],
@@ -469,7 +469,7 @@ def _natural_specimen(dims: KneeDimensions) -> tuple[dict, _Build]:
     ligs.append(_ligament(build, "sMCL", "sMCL", "femur", mcl_f, "tibia", mcl_t, k=3000.0,
                           eps_r=0.045, fibres=3, spread_m=0.005,
                           wrap=["femur_medial_condyle"], via_nodes=2))
-    ligs.append(_ligament(build, "PMC", "PMC", "femur", [-0.008, 0.038, 0.006], "tibia",
+    ligs.append(_ligament(build, "PMC", "PMC", "femur", [-0.008, 0.038, 0.012], "tibia",
                           [-0.020, 0.030, j - 0.012], k=2500.0, eps_r=0.03, fibres=3,
                           spread_m=0.004, wrap=["femur_medial_condyle"], via_nodes=2))
     # Posterior capsule A1 pCAP 4000 / 0.036 split medial/lateral, seven sets each

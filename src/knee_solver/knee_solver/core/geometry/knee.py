@@ -342,7 +342,7 @@ def natural_plateau_z(dims: KneeDimensions, x, y):
     xd = dims.distal_centre_xz_m[0]
     yc = dims.condyle_y_m
     medial = (x - xd) ** 2 / (2 * 0.080) + (y - yc) ** 2 / (2 * 0.035)
-    lateral = 0.0005 + (y + yc) ** 2 / (2 * 0.045) - (x - xd) ** 2 / (2 * 0.200)
+    lateral = (y + yc) ** 2 / (2 * 0.045) - (x - xd) ** 2 / (2 * 0.200)
     z = z0 + np.minimum(medial, lateral)
     eminence = 0.005 * np.exp(-0.5 * (y / 0.004) ** 2) * np.exp(-0.5 * (x / 0.010) ** 2)
     return np.maximum(z, z0 + eminence)
@@ -350,7 +350,7 @@ def natural_plateau_z(dims: KneeDimensions, x, y):
 
 def meniscus(dims: KneeDimensions, side: str, femur: RadialSheet,
              n_s: int = 36, n_t: int = 8) -> Mesh:
-    """C-shaped meniscal wedge on the plateau periphery, its top 0.2 mm below the femur.
+    """C-shaped meniscal wedge on the plateau periphery, its top 0.3 mm below the femur.
 
     ``side`` is 'medial' (+y) or 'lateral' (-y).
     """
@@ -368,10 +368,15 @@ def meniscus(dims: KneeDimensions, side: str, femur: RadialSheet,
     x = xc + ax * rim * np.cos(S)
     y = yc + ay * rim * np.sin(S)
     bottom = natural_plateau_z(dims, x, y) - 0.0002
-    femoral = femur.lowest_z(x, y, dims.joint_line_z_m - 0.004, dims.joint_line_z_m + 0.02)
-    femoral = np.where(np.isnan(femoral), np.inf, femoral)
+    # Lowest femoral surface over a 1 mm neighbourhood, so facets between grid
+    # points cannot cut into steep parts of the femur (notch walls, edges).
+    femoral = np.full(x.shape, np.inf)
+    for ox, oy in ((0, 0), (0.001, 0), (-0.001, 0), (0, 0.001), (0, -0.001)):
+        z = femur.lowest_z(x + ox, y + oy, dims.joint_line_z_m - 0.004,
+                           dims.joint_line_z_m + 0.02)
+        femoral = np.minimum(femoral, np.where(np.isnan(z), np.inf, z))
     height = 0.0006 + (dims.meniscus_height_m - 0.0006) * _smoothstep(T)
-    top = np.minimum(bottom + height, femoral - 0.0002)
+    top = np.minimum(bottom + height, femoral - 0.0003)
     top = np.maximum(top, bottom + 0.0004)
     return sheet_solid(np.stack([x, y, top], -1), np.stack([x, y, bottom], -1))
 

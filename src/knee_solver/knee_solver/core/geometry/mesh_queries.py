@@ -70,8 +70,16 @@ def closest_points(vertices: np.ndarray, faces: np.ndarray,
                    points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closest point on the mesh surface to each query point.
 
-    Exact point-triangle distance (Eberly's region classification) over
-    every triangle.
+    Exact point-triangle distance (Ericson's region classification). Faces
+    are culled per block of points with bounding spheres: a face whose
+    sphere is farther than a point's nearest vertex cannot hold that point's
+    closest point, so the exact test runs only on the remaining faces.
+
+    Parameters
+    ----------
+    vertices : (n_vertices, 3) float64, m
+    faces : (n_faces, 3) int64
+    points_m : (n_points, 3) float64, m
 
     Returns
     -------
@@ -80,21 +88,30 @@ def closest_points(vertices: np.ndarray, faces: np.ndarray,
     face_index : (n_points,) int64, the face holding the closest point
     """
     points = _as_points(points_m)
-    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    tri = vertices[faces]
+    centre = tri.mean(axis=1)
+    radius = np.linalg.norm(tri - centre[:, None, :], axis=2).max(axis=1)
+    used = vertices[np.unique(faces)]
     closest = np.empty_like(points)
     dist = np.empty(len(points))
     face_index = np.empty(len(points), dtype=np.int64)
-    step = max(1, _CHUNK_ELEMENTS // max(1, len(tri)))
-    for start in range(0, len(points), step):
-        p = points[start:start + step, None, :]
-        q = _closest_on_triangles(tri[None, :, 0, :], tri[None, :, 1, :],
-                                  tri[None, :, 2, :], p)
-        d2 = np.einsum("mfi,mfi->mf", q - p, q - p)
+    block = 16
+    for start in range(0, len(points), block):
+        p = points[start:start + block]
+        upper = np.sqrt(((p[:, None, :] - used[None, :, :]) ** 2).sum(-1)).min(axis=1)
+        lower = np.sqrt(((p[:, None, :] - centre[None, :, :]) ** 2).sum(-1)) - radius
+        candidates = np.flatnonzero((lower <= upper[:, None] + 1e-12).any(axis=0))
+        t = tri[candidates]
+        q = _closest_on_triangles(t[None, :, 0, :], t[None, :, 1, :], t[None, :, 2, :],
+                                  p[:, None, :])
+        d2 = np.einsum("mfi,mfi->mf", q - p[:, None, :], q - p[:, None, :])
         best = np.argmin(d2, axis=1)
         rows = np.arange(len(best))
-        closest[start:start + step] = q[rows, best]
-        dist[start:start + step] = np.sqrt(d2[rows, best])
-        face_index[start:start + step] = best
+        closest[start:start + block] = q[rows, best]
+        dist[start:start + block] = np.sqrt(d2[rows, best])
+        face_index[start:start + block] = candidates[best]
     return closest, dist, face_index
 
 

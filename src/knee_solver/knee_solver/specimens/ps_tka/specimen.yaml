@@ -326,12 +326,12 @@ wrapping_surfaces:
 - name: femur_medial_condyle
   body: femur
   type: ellipsoid
-  centre_m: [-0.003, 0.0225, -0.0161133]
+  centre_m: [-0.003, 0.0225, -0.0046133]
   radii_m: [0.024, 0.016, 0.016]
 - name: femur_lateral_condyle
   body: femur
   type: ellipsoid
-  centre_m: [-0.003, -0.0225, -0.0161133]
+  centre_m: [-0.003, -0.0225, -0.0046133]
   radii_m: [0.024, 0.016, 0.016]
 - name: femur_posterior_condyles
   body: femur
