@@ -1089,9 +1089,12 @@ def build_sdf_grid(
     mesh : trimesh.Trimesh
         Closed, outward-oriented mesh in its body frame, m.
     spacing_m : float, m
-        Node spacing. Default 0.5 mm: for a 25 mm radius surface the tricubic
-        interpolation error is about 0.1 um and the trilinear bias about 2 um
-        (see the tests), below the faceting of a 1 mm mesh.
+        Node spacing. Default 0.5 mm: against the exact distance to a 25 mm
+        radius icosphere (0.47 mm edges), within 1 mm of it, the tricubic
+        error is unbiased with 0.4 um RMS (1.4 um max), the trilinear one
+        biased +1.7 um (3.6 um max); the faceting of a 1 mm mesh is ~5 um.
+        Memory for a 70 x 65 x 60 mm femoral component: ~25 MB (0.25 mm:
+        ~190 MB).
     band_m : float, m
         Exact-distance band half-width; must be at least 3 spacings so the
         tricubic stencil of a point in contact stays inside the band.
