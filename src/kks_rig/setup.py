@@ -42,6 +42,7 @@ setup(
             "ankle_ml_controller = kks_rig.ros.controller_node:main_ankle_ml",
             "ankle_vv_controller = kks_rig.ros.controller_node:main_ankle_vv",
             "quadriceps_controller = kks_rig.ros.controller_node:main_quadriceps",
+            "optotrak_node = kks_rig.ros.optotrak_node:main",
         ],
     },
 )

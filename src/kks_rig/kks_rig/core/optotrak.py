@@ -891,7 +891,13 @@ class OptotrakStepper:
 
     @property
     def pending(self) -> int:
+        """Frames exposed but not yet released."""
         return sum(r.n_frames for r in self._pending)
+
+    @property
+    def last_sample_time_s(self) -> float | None:
+        """Simulation time of the latest sample pushed (None after a reset)."""
+        return self._t_prev_s
 
     def push(self, t_s: float, T_world_body: Mapping[str, np.ndarray]) -> OptotrakRecording | None:
         """Add a ground-truth sample; return the frames released by time ``t_s`` (None if none).
