@@ -16,14 +16,14 @@ implanted knees the A3 TKA set, natural knee the A1 healthy set, A2 where
 those are silent. Attachment points start from the A1 mean attachments
 (converted from OpenSim right-leg axes (x, y_sup, z_lat) to REP 103 as
 (x, -z_lat, y_sup)), are moved where this geometry needs it (noted per
-ligament) and are then projected onto the bone surface 0.3 mm outside it.
+ligament) and are then projected onto the bone surface, 0.3 mm outside it
+(points on the ``quadriceps`` clamp are not projected).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import pathlib
 import sys
 from typing import Any
@@ -35,7 +35,7 @@ import yaml
 from .geometry import knee
 from .geometry.dimensions import KneeDimensions
 from .geometry.mesh_queries import closest_points, winding_number
-from .geometry.primitives import mirror_y, signed_volume
+from .geometry.primitives import merge, mirror_y, signed_volume
 from .geometry.stl import stl_bytes
 from .specimen import FORMAT, SI_UNITS, fibre_offsets
 
@@ -228,8 +228,8 @@ def _tibiofemoral_landmarks(dims: KneeDimensions):
 
 
 def _extensor_ligaments(build: _Build, patella_centre: np.ndarray, *, pt_k: float,
-                        pt_eps: float, mpfl: tuple[float, float], lpfl: tuple[float, float],
-                        source: str) -> list[dict[str, Any]]:
+                        pt_eps: float, mpfl: tuple[float, float],
+                        lpfl: tuple[float, float]) -> list[dict[str, Any]]:
     dims = build.dims
     c = patella_centre
     inferior = c + [0.004, 0.0, -0.5 * dims.patella_is_m + 0.002]
@@ -356,7 +356,7 @@ def _implant_specimen(dims: KneeDimensions, name: str) -> tuple[dict, _Build]:
                               eps_r=-0.06))
     # Extensors: A3 PT 14700 / 0.02, mPFL 1000 / -0.05, lPFL 800 / 0.01.
     ligs += _extensor_ligaments(build, patella_centre, pt_k=14700.0, pt_eps=0.02,
-                                mpfl=(1000.0, -0.05), lpfl=(800.0, 0.01), source="A3")
+                                mpfl=(1000.0, -0.05), lpfl=(800.0, 0.01))
 
     law = _uhmwpe_law(dims)
     post_half = 0.5 * dims.post_width_m + 0.001
@@ -404,7 +404,7 @@ def _natural_specimen(dims: KneeDimensions) -> tuple[dict, _Build]:
     plateau = knee.tibia_plateau_bone(dims)
     plateau = (plateau[0] + [0.0, 0.0, -dz], plateau[1])
     tibia_loft = knee.tibia_bone(dims, top_z=j - 0.018 - dz, natural=True)
-    tibia = _merge(plateau, tibia_loft)
+    tibia = merge(plateau, tibia_loft)
     build.meshes["medial_meniscus"] = knee.meniscus(dims, "medial", cart)
     build.meshes["lateral_meniscus"] = knee.meniscus(dims, "lateral", cart)
 
@@ -511,7 +511,7 @@ def _natural_specimen(dims: KneeDimensions) -> tuple[dict, _Build]:
                               wrap=[cond], via_nodes=1))
     # Extensors, A1: PT 18000 / 0.01, mPFL 900 / -0.025, lPFL 1200 / -0.045.
     ligs += _extensor_ligaments(build, patella_centre, pt_k=18000.0, pt_eps=0.01,
-                                mpfl=(900.0, -0.025), lpfl=(1200.0, -0.045), source="A1")
+                                mpfl=(900.0, -0.025), lpfl=(1200.0, -0.045))
 
     law = _cartilage_law()
     pairs = [
@@ -540,11 +540,6 @@ def _shells(mesh, n_expected: int) -> list[tuple[np.ndarray, np.ndarray]]:
     if len(shells) != n_expected:
         raise RuntimeError(f"expected {n_expected} shells, found {len(shells)}")
     return shells
-
-
-def _merge(*parts):
-    from .geometry.primitives import merge
-    return merge(*parts)
 
 
 def _mass(mesh, density: float) -> float:

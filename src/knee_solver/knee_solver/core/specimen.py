@@ -427,8 +427,9 @@ def fibre_offsets(direction: np.ndarray, n_fibres: int, spread_m: float) -> np.n
 def bundled_specimen_path(name: str = "ps_tka") -> pathlib.Path:
     """Directory of a specimen shipped with the package.
 
-    Names: ``ps_tka`` (default), ``cr_tka``, ``natural``, ``ps_tka_anatomic``
-    (right knees) and the same with ``_left``.
+    Names: ``ps_tka`` (default), ``cr_tka``, ``natural``, ``ps_tka_anatomic``,
+    all right knees; left knees are made with
+    ``python -m knee_solver.core.generate_specimens --side left``.
 
     :raises FileNotFoundError: no bundled specimen of that name.
     """
