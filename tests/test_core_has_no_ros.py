@@ -15,7 +15,14 @@ import importlib, pkgutil, sys
 root = importlib.import_module(sys.argv[1])
 for info in pkgutil.walk_packages(root.__path__, root.__name__ + "."):
     importlib.import_module(info.name)
-bad = sorted(m for m in sys.modules if m == "rclpy" or m.startswith("rclpy.") or m.endswith(".msg") or m.endswith("_msgs"))
+def is_ros(name):
+    top, _, rest = name.partition(".")
+    if top == "rclpy":
+        return True
+    # generated interface modules (std_msgs.msg, knee_msgs.action, ...); rosbags' own
+    # pure-Python type system (rosbags.typesys.msg) is not ROS and is allowed
+    return top != "rosbags" and name.rsplit(".", 1)[-1] in ("msg", "srv", "action")
+bad = sorted(m for m in sys.modules if is_ros(m))
 print("LOADED:" + ",".join(bad))
 """
 

@@ -91,11 +91,20 @@ def test_controller_node_runs_answers_ticks_and_shows_in_the_graph(launch, graph
     # Feedforward plus feedback on a -50 N error: the demand is beyond the setpoint.
     assert last.command < -200.0
 
-    nodes = cli("ros2", "node", "list").stdout.split()
-    assert "/hip_is_controller" in nodes
-    topics = cli("ros2", "topic", "list", "-t").stdout.splitlines()
-    assert "/kks/actuator_command [knee_msgs/msg/ActuatorCommand]" in topics
-    info = cli("ros2", "topic", "info", "/kks/rig_state").stdout
+    # Each CLI call is a new DDS participant without a daemon: discovery can take a
+    # few seconds, so ask again until the graph shows up (as a user would).
+    def eventually(argv, predicate, timeout_s=30.0):
+        deadline = time.monotonic() + timeout_s
+        while True:
+            out = cli(*argv).stdout
+            if predicate(out) or time.monotonic() > deadline:
+                return out
+
+    nodes = eventually(["ros2", "node", "list"], lambda o: "/hip_is_controller" in o.split())
+    assert "/hip_is_controller" in nodes.split()
+    topics = eventually(["ros2", "topic", "list", "-t"], lambda o: "/kks/actuator_command [" in o)
+    assert "/kks/actuator_command [knee_msgs/msg/ActuatorCommand]" in topics.splitlines()
+    info = eventually(["ros2", "topic", "info", "/kks/rig_state"], lambda o: "Subscription count: 1" in o)
     assert "Type: knee_msgs/msg/RigState" in info and "Subscription count: 1" in info
 
 

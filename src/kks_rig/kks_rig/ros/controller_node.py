@@ -59,6 +59,7 @@ class ControllerNode(Node):
                                          self.config.setpoint_max)
         self.pid_state = PidState()
         self.last_tick: int | None = None
+        self.last_command: ActuatorCommand | None = None
 
         self.command_publisher = self.create_publisher(ActuatorCommand, "/kks/actuator_command", LOCKSTEP_QOS)
         self.create_subscription(RigState, "/kks/rig_state", self.rig_state_callback, LOCKSTEP_QOS)
@@ -100,8 +101,13 @@ class ControllerNode(Node):
         self.schedule.schedule(_stamp_s(msg.header.stamp), msg.value, msg.ramp_time_s)
 
     def rig_state_callback(self, msg: RigState) -> None:
-        if self.last_tick is not None and msg.tick <= self.last_tick:
-            return  # duplicate or stale tick
+        if self.last_tick is not None and msg.tick < self.last_tick:
+            return  # stale tick
+        if self.last_tick is not None and msg.tick == self.last_tick and self.last_command is not None:
+            # The solver re-sent the tick it is waiting on (our answer may have preceded
+            # our registration): answer again with the same command, without integrating.
+            self.command_publisher.publish(self.last_command)
+            return
         state = next((a for a in msg.actuators if a.name == self.config.channel), None)
         if state is None:
             return
@@ -120,6 +126,7 @@ class ControllerNode(Node):
         out = ActuatorCommand(name=self.config.channel, tick=msg.tick, mode=self.config.mode,
                               command=command, setpoint=setpoint)
         out.header.stamp = msg.header.stamp
+        self.last_command = out
         self.command_publisher.publish(out)
 
 

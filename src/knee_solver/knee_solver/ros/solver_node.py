@@ -381,6 +381,7 @@ class SolverNode(Node):
                 response.message = f"controllers missing for: {', '.join(missing)}"
             else:
                 self.run_state = RigState.RUN_RUNNING
+                self.book.tick_started_wall_s = time.monotonic()  # the watchdog counts from now
                 response.success, response.message = True, "running"
                 self._publish_tick_again()
                 self._try_lockstep_advance()

@@ -1,0 +1,97 @@
+"""The solver node and the rig's controller nodes in separate processes, in lockstep.
+
+Real processes started with `ros2 run`; the test observes the graph through
+its own node and never sleeps to wait for discovery.
+"""
+
+import time
+
+import pytest
+
+pytestmark = [pytest.mark.ros]
+
+CONTROLLERS = ("hip_is", "quadriceps", "ankle_flexion", "ankle_ie", "ankle_ml")
+MODEL_BUILD_TIMEOUT_S = 600.0  # first build compiles numba kernels and the contact SDF (cached afterwards)
+
+
+def start_rig(launch, *extra):
+    solver = launch("knee_solver", "solver_node", "--ros-args", "-p", "watchdog_timeout_s:=1.0", *extra)
+    solver.wait_for_output("loaded", timeout_s=MODEL_BUILD_TIMEOUT_S)
+    controllers = {c: launch("kks_rig", f"{c}_controller") for c in CONTROLLERS}
+    for c, proc in controllers.items():
+        proc.wait_for_output("joined lockstep", timeout_s=60)
+    return solver, controllers
+
+
+def resume(graph):
+    from knee_msgs.srv import SetRunState
+    client = graph.node.create_client(SetRunState, "/kks/set_run_state")
+    graph.spin_until(client.service_is_ready, what="/kks/set_run_state")
+    future = client.call_async(SetRunState.Request(request=SetRunState.Request.RESUME))
+    graph.spin_until(future.done, what="resume response")
+    return future.result()
+
+
+def collect_rig_states(graph):
+    from knee_msgs.msg import RigState
+    from kks_rig.ros.controller_node import LOCKSTEP_QOS
+    return graph.collect(RigState, "/kks/rig_state", LOCKSTEP_QOS)
+
+
+def test_lockstep_run_advances_one_tick_per_round_and_a_dead_controller_faults_the_run(launch, graph):
+    from knee_msgs.msg import ActuatorState, RigState
+
+    states = collect_rig_states(graph)
+    solver, controllers = start_rig(launch)
+    assert resume(graph).success
+
+    graph.spin_until(lambda: any(s.tick >= 40 and s.run_state == RigState.RUN_RUNNING for s in states),
+                     timeout_s=120, what="40 lockstep ticks")
+    running = [s for s in states if s.run_state == RigState.RUN_RUNNING]
+    ticks = sorted({s.tick for s in running})
+    assert ticks == list(range(ticks[0], ticks[-1] + 1)), "a tick was skipped"
+    for s in running:  # simulation time is tick * control period, exactly
+        assert s.header.stamp.sec * 10**9 + s.header.stamp.nanosec == s.tick * 5_000_000
+
+    controllers["ankle_ie"].kill()
+    fault = graph.spin_until(lambda: next((s for s in states if s.run_state == RigState.RUN_FAULT), None),
+                             timeout_s=30, what="the watchdog fault")
+    assert "ankle_ie" in fault.fault_reason and "stopped answering" in fault.fault_reason
+    by_name = {a.name: a for a in fault.actuators}
+    assert by_name["ankle_ie"].fault == ActuatorState.FAULT_WATCHDOG
+    assert by_name["ankle_ie"].mode == ActuatorState.MODE_SAFE
+    # The rest of the graph is still alive and the solver keeps publishing the safe state.
+    n = len(states)
+    graph.spin_until(lambda: len(states) > n + 3, timeout_s=30, what="rig states after the fault")
+    assert solver.popen.poll() is None
+    for name, proc in controllers.items():
+        if name != "ankle_ie":
+            assert proc.popen.poll() is None, f"{name} controller died:\n{proc.output()}"
+
+
+def test_two_runs_with_the_same_configuration_give_identical_kinematics(launch, graph, tmp_path):
+    from knee_msgs.msg import KneeKinematics, RigState
+    from knee_solver.ros.solver_node import STATE_QOS
+
+    def one_run():
+        kinematics = graph.collect(KneeKinematics, "/knee/kinematics", STATE_QOS)
+        states = collect_rig_states(graph)
+        solver, controllers = start_rig(launch)
+        assert resume(graph).success
+        graph.spin_until(lambda: any(s.tick >= 30 for s in states), timeout_s=120, what="30 ticks")
+        solver.stop()
+        for proc in controllers.values():
+            proc.stop()
+        graph.spin_for(0.2)
+        by_tick = {}
+        for k in kinematics:
+            t_ns = k.header.stamp.sec * 10**9 + k.header.stamp.nanosec
+            by_tick[t_ns // 5_000_000] = k.tibiofemoral
+        return by_tick
+
+    first = one_run()
+    second = one_run()
+    common = sorted(set(first) & set(second))
+    assert len(common) >= 25
+    for tick in common:
+        assert first[tick] == second[tick], f"runs differ at tick {tick}"
