@@ -325,18 +325,8 @@ class SolverNode(Node):
                 self._publish_tick_again()
 
     def _publish_tick_again(self) -> None:
-        rig = RigState(tick=self.tick, control_period_s=self.config.control_period_s, run_state=self.run_state,
-                       fault_reason=self.fault_reason)
-        rig.header.stamp = convert.time_msg(self._sim_time_s())
-        out = self.model.outputs()["actuators"]
-        safe = self.run_state in (RigState.RUN_FAULT, RigState.RUN_ESTOP)
-        for name in rg.CHANNELS:
-            fault, reason = self.faults.get(name, (ActuatorState.FAULT_NONE, ""))
-            rig.actuators.append(convert.actuator_state_msg(name, out[name], setpoint=self.setpoints[name],
-                                                            output=out[name]["load"], fault=fault,
-                                                            fault_reason=reason, safe=safe and name in self.actuated))
-        self.rig_pub.publish(rig)
-        self.clock_pub.publish(Clock(clock=rig.header.stamp))
+        """Re-send the current tick's state (nothing advanced), for late joiners."""
+        self._publish_tick()
 
     # ---------------------------------------------------------------- services
     def register_callback(self, request, response):

@@ -1,0 +1,332 @@
+"""The rig operator: runs activities on the virtual KKS as an action.
+
+Action
+    /experiment/run_activity (knee_msgs/action/RunActivity): home, preload and
+    settle, run N cycles, return; feedback with phase, cycle and flexion;
+    cancel holds the rig.
+Publishes
+    /kks/setpoint (knee_msgs/ActuatorSetpoint): the activity's setpoint
+        schedule of every channel, stamped with the simulation time each change
+        starts, sent before the run so every controller replays it exactly.
+Subscribes
+    /kks/rig_state (knee_msgs/RigState), /knee/kinematics (knee_msgs/KneeKinematics).
+Calls
+    /kks/set_run_state (knee_msgs/SetRunState): resume at the start, hold at the end.
+Starts (when the goal asks to record)
+    ``ros2 run knee_bags recorder`` as a child process, with the run's
+    provenance (specimen, rig, activity, controller and camera configuration,
+    mesh hashes, seed, software revision) so the bag can re-run the run.
+
+The activity itself (waveforms, phases, schedules) is kks_rig.core.activity;
+the statistics of the summary are kks_rig.core.run_monitor.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import rclpy
+import yaml
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from knee_msgs.action import RunActivity
+from knee_msgs.msg import ActuatorSetpoint, ActuatorState, KneeKinematics, NamedValue, RigState
+from knee_msgs.srv import SetRunState
+
+from ..core.activity import ActivityError, load_activity
+from ..core.run_monitor import RunMonitor
+from .controller_node import LOCKSTEP_QOS, SETPOINT_QOS
+
+STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                       history=HistoryPolicy.KEEP_LAST, depth=50)
+RECORD_TOPICS = ("/clock", "/kks/rig_state", "/kks/actuator_command", "/kks/setpoint", "/knee/kinematics",
+                 "/knee/body_states", "/knee/ligaments", "/knee/contact", "/knee/solver_status",
+                 "/optotrak/frame", "/optotrak/kinematics")
+UNITS = {"hip_is": "N", "ankle_ml": "N", "quadriceps": "m"}
+
+
+def _stamp_s(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _time_msg(t_s: float):
+    from builtin_interfaces.msg import Time
+    ns = int(round(t_s * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def software_revision() -> str:
+    """git revision of the checkout this code runs from, or 'unknown'."""
+    try:
+        here = Path(__file__).resolve().parent
+        out = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty", "--abbrev=12"],
+                             capture_output=True, text=True, timeout=5)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+class ExperimentNode(Node):
+    """Runs activity profiles through the controllers, like the rig's operator."""
+
+    def __init__(self):
+        super().__init__("experiment")
+        d = self.declare_parameter
+        d("specimen", "ps_tka", ParameterDescriptor(
+            description="Specimen the solver runs (for the bag's provenance)", read_only=True))
+        d("rig_config", "", ParameterDescriptor(description="Rig YAML the solver runs (provenance)", read_only=True))
+        d("bag_dir", "bags", ParameterDescriptor(description="Directory for recorded runs", read_only=True))
+        d("feedback_period_s", 0.2, ParameterDescriptor(description="Wall time between feedback messages [s]",
+                                                        read_only=True))
+        self.specimen = self.get_parameter("specimen").value
+        self.rig_config = self.get_parameter("rig_config").value
+        self.bag_dir = Path(self.get_parameter("bag_dir").value)
+        self.feedback_period_s = float(self.get_parameter("feedback_period_s").value)
+
+        group = ReentrantCallbackGroup()
+        self.lock = threading.Lock()
+        self.latest_rig: RigState | None = None
+        self.latest_kinematics: KneeKinematics | None = None
+        self.monitor: RunMonitor | None = None
+        self.profile = None
+        self.t_start_s = math.nan
+
+        self.setpoint_pub = self.create_publisher(ActuatorSetpoint, "/kks/setpoint", SETPOINT_QOS)
+        self.create_subscription(RigState, "/kks/rig_state", self.rig_state_callback, LOCKSTEP_QOS,
+                                 callback_group=group)
+        self.create_subscription(KneeKinematics, "/knee/kinematics", self.kinematics_callback, STATE_QOS,
+                                 callback_group=group)
+        self.run_state_client = self.create_client(SetRunState, "/kks/set_run_state", callback_group=group)
+        self.action_server = ActionServer(self, RunActivity, "/experiment/run_activity",
+                                          execute_callback=self.execute_callback, goal_callback=self.goal_callback,
+                                          cancel_callback=self.cancel_callback, callback_group=group)
+        self.busy = False
+        self.get_logger().info("ready: send a goal to /experiment/run_activity")
+
+    # ---------------------------------------------------------------- topics
+    def rig_state_callback(self, msg: RigState) -> None:
+        with self.lock:
+            self.latest_rig = msg
+            monitor, profile = self.monitor, self.profile
+        if monitor is None or msg.run_state != RigState.RUN_RUNNING:
+            return
+        t = _stamp_s(msg.header.stamp) - self.t_start_s
+        if profile.phase_at(t).name != "run":
+            return
+        monitor.mark(_stamp_s(msg.header.stamp), time.monotonic())
+        for a in msg.actuators:
+            if a.mode == ActuatorState.MODE_LOAD:
+                monitor.add_tracking(a.name, a.setpoint, a.load, UNITS.get(a.name, "N m"))
+            elif a.mode == ActuatorState.MODE_POSITION:
+                monitor.add_tracking(a.name, a.setpoint, a.position, UNITS.get(a.name, "rad"))
+            if a.name == "quadriceps":
+                monitor.add_quadriceps_load(a.load)
+
+    def kinematics_callback(self, msg: KneeKinematics) -> None:
+        with self.lock:
+            self.latest_kinematics = msg
+            monitor = self.monitor
+        if monitor is not None and msg.valid and math.isfinite(self.t_start_s):
+            if _stamp_s(msg.header.stamp) >= self.t_start_s:
+                monitor.add_flexion(msg.tibiofemoral.flexion_rad)
+
+    # ---------------------------------------------------------------- action
+    def goal_callback(self, goal) -> GoalResponse:
+        if self.busy:
+            self.get_logger().warning("rejected goal: an activity is already running")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def cancel_callback(self, goal_handle) -> CancelResponse:
+        return CancelResponse.ACCEPT
+
+    def _set_run_state(self, request: int, reason: str = "") -> SetRunState.Response | None:
+        if not self.run_state_client.wait_for_service(timeout_sec=10.0):
+            return None
+        future = self.run_state_client.call_async(SetRunState.Request(request=request, reason=reason))
+        deadline = time.monotonic() + 10.0
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        return future.result() if future.done() else None
+
+    def _fail(self, goal_handle, message: str) -> RunActivity.Result:
+        self.get_logger().error(message)
+        goal_handle.abort()
+        return RunActivity.Result(success=False, message=message)
+
+    def execute_callback(self, goal_handle) -> RunActivity.Result:
+        self.busy = True
+        try:
+            return self._execute(goal_handle)
+        finally:
+            self.busy = False
+
+    def _execute(self, goal_handle) -> RunActivity.Result:
+        goal = goal_handle.request
+        try:
+            profile = load_activity(goal.activity or "deep_knee_bend").with_cycles(max(1, goal.cycles or 1))
+        except (ActivityError, OSError) as exc:
+            return self._fail(goal_handle, f"activity '{goal.activity}': {exc}")
+        deadline = time.monotonic() + 30.0
+        while (self.latest_rig is None or self.latest_kinematics is None) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if self.latest_rig is None or self.latest_kinematics is None:
+            return self._fail(goal_handle, "no /kks/rig_state or /knee/kinematics from the solver within 30 s")
+        side = "left" if self.latest_kinematics.side == KneeKinematics.SIDE_LEFT else "right"
+        profile = profile.for_side(side)
+        flexion0 = self.latest_kinematics.tibiofemoral.flexion_rad
+        profile = profile.with_flexion_at_zero_travel(flexion0)  # travel 0 is the mounting pose
+
+        recorder = None
+        bag_path = ""
+        try:
+            if goal.record:
+                bag_path, recorder = self._start_recorder(goal, profile)
+            rig = self.latest_rig
+            period = rig.control_period_s
+            t0 = _stamp_s(rig.header.stamp) + period
+            schedules = profile.setpoint_schedules(t_start_s=t0)
+            for channel, changes in schedules.items():
+                for change in changes:
+                    msg = ActuatorSetpoint(name=channel, value=float(change.value),
+                                           ramp_time_s=float(change.ramp_time_s))
+                    msg.header.stamp = _time_msg(change.t_start_s)
+                    self.setpoint_pub.publish(msg)
+            if not self.setpoint_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0)):
+                return self._fail(goal_handle, "controllers did not acknowledge the setpoint schedule within 10 s")
+            with self.lock:
+                self.t_start_s = t0
+                self.profile = profile
+                self.monitor = RunMonitor()
+            response = self._set_run_state(SetRunState.Request.RESUME, f"activity {profile.name}")
+            if response is None or not response.success:
+                return self._fail(goal_handle, "the solver refused to run: "
+                                  + (response.message if response else "/kks/set_run_state not available"))
+            self.get_logger().info(f"running '{profile.name}' x{profile.cycles} ({profile.duration_s:.1f} s "
+                                   f"simulated) from t = {t0:.3f} s")
+            end_s = t0 + profile.duration_s
+            next_feedback = 0.0
+            while True:
+                rig = self.latest_rig
+                now_s = _stamp_s(rig.header.stamp)
+                if goal_handle.is_cancel_requested:
+                    self._set_run_state(SetRunState.Request.HOLD, "activity canceled")
+                    goal_handle.canceled()
+                    return self._result(False, "canceled", bag_path)
+                if rig.run_state in (RigState.RUN_FAULT, RigState.RUN_ESTOP):
+                    result = self._result(False, f"run stopped: {rig.fault_reason}", bag_path)
+                    goal_handle.abort()
+                    return result
+                if now_s >= end_s:
+                    break
+                if time.monotonic() >= next_feedback:
+                    next_feedback = time.monotonic() + self.feedback_period_s
+                    phase = profile.phase_at(now_s - t0)
+                    fb = RunActivity.Feedback(
+                        phase="hold" if rig.run_state == RigState.RUN_HOLD else phase.name,
+                        cycle=max(phase.cycle, 0) + 1,
+                        cycle_fraction=(phase.cycle_time_s / profile.cycle_s) if phase.cycle >= 0 else 0.0,
+                        flexion_rad=self.latest_kinematics.tibiofemoral.flexion_rad,
+                        sim_time_s=now_s - t0)
+                    goal_handle.publish_feedback(fb)
+                time.sleep(0.002)
+            self._set_run_state(SetRunState.Request.HOLD, "activity complete")
+            goal_handle.succeed()
+            return self._result(True, "activity complete", bag_path)
+        finally:
+            with self.lock:
+                self.monitor = None
+                self.t_start_s = math.nan
+            if recorder is not None:
+                self._stop_recorder(recorder)
+
+    def _result(self, success: bool, message: str, bag_path: str) -> RunActivity.Result:
+        monitor = self.monitor or RunMonitor()
+        result = RunActivity.Result(success=success, message=message, bag_path=bag_path,
+                                    flexion_min_rad=monitor.flexion_min_rad if math.isfinite(monitor.flexion_min_rad) else math.nan,
+                                    flexion_max_rad=monitor.flexion_max_rad if math.isfinite(monitor.flexion_max_rad) else math.nan,
+                                    peak_quadriceps_load_n=monitor.peak_quadriceps_load_n,
+                                    real_time_factor=monitor.real_time_factor)
+        result.tracking_rms = [NamedValue(name=c, value=v, unit=u) for c, (v, u) in monitor.tracking_rms().items()]
+        return result
+
+    # ---------------------------------------------------------------- recording
+    def _start_recorder(self, goal, profile):
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        bag = Path(goal.bag_path) if goal.bag_path else self.bag_dir / f"{profile.name}_{stamp}"
+        bag.parent.mkdir(parents=True, exist_ok=True)
+        provenance = self._provenance(goal, profile, bag)
+        argv = ["ros2", "run", "knee_bags", "recorder", "-o", str(bag), "--use-sim-time", "--stamp-source",
+                "header", "--provenance", str(provenance), *RECORD_TOPICS]
+        log = open(str(bag) + ".recorder.log", "wb")
+        proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                start_new_session=True)
+        # Wait until the recorder subscribes to the topics of the run, never a fixed sleep.
+        deadline = time.monotonic() + 30.0
+        probe = "/knee/kinematics"
+        base = self.count_subscribers(probe)
+        while self.count_subscribers(probe) <= base and time.monotonic() < deadline:
+            if proc.poll() is not None:
+                raise RuntimeError(f"recorder exited ({proc.returncode}); see {log.name}")
+            time.sleep(0.02)
+        self.get_logger().info(f"recording to {bag}")
+        return str(bag), proc
+
+    def _stop_recorder(self, proc) -> None:
+        try:
+            os.killpg(proc.pid, signal.SIGINT)
+            proc.wait(timeout=30)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            os.killpg(proc.pid, signal.SIGKILL)
+
+    def _provenance(self, goal, profile, bag: Path) -> Path:
+        from knee_solver.core.rig import default_rig_config_path
+        from knee_solver.ros.solver_node import resolve_specimen_path
+        from ..core.channels import default_config_path
+        from ..core.activity import bundled_activity_path
+        specimen_dir = resolve_specimen_path(self.specimen)
+        activity_file = Path(goal.activity) if goal.activity and Path(goal.activity).exists() else \
+            bundled_activity_path(goal.activity or "deep_knee_bend")
+        rig_file = Path(self.rig_config) if self.rig_config else default_rig_config_path()
+        optotrak = Path(__file__).resolve().parents[1] / "config" / "optotrak.yaml"
+        description = {
+            "run_id": bag.name, "activity": profile.name, "seed": int(goal.seed),
+            "software_revision": software_revision(),
+            "configs": {"specimen": str(specimen_dir / "specimen.yaml"), "rig": str(rig_file),
+                        "activity": str(activity_file), "controllers": str(default_config_path()),
+                        "optotrak": str(optotrak)},
+            "meshes": sorted(str(p) for p in (specimen_dir / "meshes").glob("*")),
+            "extra": {"specimen_dir": str(specimen_dir), "cycles": str(profile.cycles)},
+        }
+        path = Path(tempfile.mkdtemp(prefix="kneesim-run-")) / "provenance.yaml"
+        path.write_text(yaml.safe_dump(description, sort_keys=False))
+        return path
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ExperimentNode()
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

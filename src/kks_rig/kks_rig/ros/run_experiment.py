@@ -1,0 +1,183 @@
+"""Run a complete virtual experiment: the whole graph as separate processes.
+
+``ros2 run kks_rig run_experiment [--activity deep_knee_bend] [--specimen ps_tka] ...``
+
+Starts the solver, one controller per actuated channel, the Optotrak camera
+and the experiment node (which starts the recorder), each with ``ros2 run``
+in its own process group; sends one RunActivity goal; prints the summary and
+the bag's path; and stops every process it started, also on Ctrl-C or
+SIGTERM. This is what a launch file would do, written out because the launch
+package is not available here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+CONTROLLED = ("hip_is", "quadriceps", "ankle_flexion", "ankle_ie", "ankle_ml")
+
+
+class Process:
+    def __init__(self, name: str, argv: list[str], log_dir: Path):
+        self.name = name
+        self.log_path = log_dir / f"{name}.log"
+        self._log = open(self.log_path, "wb")
+        self.popen = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                      start_new_session=True)
+
+    def output(self) -> str:
+        return self.log_path.read_text(errors="replace")
+
+    def wait_for(self, text: str, timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if text in self.output():
+                return
+            if self.popen.poll() is not None:
+                raise RuntimeError(f"{self.name} exited with {self.popen.returncode} before it was ready; "
+                                   f"last lines of {self.log_path}:\n" + "\n".join(self.output().splitlines()[-15:]))
+            time.sleep(0.05)
+        raise RuntimeError(f"{self.name} not ready after {timeout_s:.0f} s; see {self.log_path}")
+
+    def stop(self, timeout_s: float = 10.0) -> None:
+        if self.popen.poll() is None:
+            for sig, wait in ((signal.SIGINT, timeout_s), (signal.SIGKILL, 5.0)):
+                try:
+                    os.killpg(self.popen.pid, sig)
+                except ProcessLookupError:
+                    break
+                try:
+                    self.popen.wait(timeout=wait)
+                    break
+                except subprocess.TimeoutExpired:
+                    continue
+        self._log.close()
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="ros2 run kks_rig run_experiment", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--activity", default="deep_knee_bend", help="bundled activity name or profile path")
+    parser.add_argument("--specimen", default="ps_tka", help="bundled specimen name or directory")
+    parser.add_argument("--cycles", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=1, help="seed of every random draw (camera noise)")
+    parser.add_argument("--bag", default="", help="output bag directory (default bags/<activity>_<time>)")
+    parser.add_argument("--no-record", action="store_true", help="do not record a bag")
+    parser.add_argument("--mode", default="lockstep", choices=["lockstep", "free_running"])
+    parser.add_argument("--timeout-s", type=float, default=1800.0, help="wall-time limit of the whole run")
+    return parser.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    import rclpy
+    from rclpy.action import ActionClient
+
+    from knee_msgs.action import RunActivity
+
+    bag = Path(args.bag) if args.bag else Path("bags") / f"{Path(args.activity).stem}_{time.strftime('%Y%m%d-%H%M%S')}"
+    log_dir = Path(str(bag) + ".logs")
+    log_dir.mkdir(parents=True, exist_ok=True)
+    processes: list[Process] = []
+
+    def stop_all(*_):
+        for proc in reversed(processes):
+            proc.stop()
+
+    def on_signal(signum, _frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    signal.signal(signal.SIGTERM, on_signal)
+    ros_args = ["--ros-args", "-p", f"specimen:={args.specimen}"]
+    rclpy.init(args=[])
+    node = rclpy.create_node("run_experiment")
+    try:
+        print(f"kneesim: starting the rig (logs in {log_dir}/)", flush=True)
+        solver = Process("solver", ["ros2", "run", "knee_solver", "solver_node", *ros_args, "-p", f"mode:={args.mode}"],
+                         log_dir)
+        processes.append(solver)
+        for channel in CONTROLLED:
+            processes.append(Process(f"{channel}_controller", ["ros2", "run", "kks_rig", f"{channel}_controller"],
+                                     log_dir))
+        processes.append(Process("optotrak", ["ros2", "run", "kks_rig", "optotrak_node", *ros_args,
+                                              "-p", f"seed:={args.seed}"], log_dir))
+        experiment = Process("experiment", ["ros2", "run", "kks_rig", "experiment_node", *ros_args,
+                                            "-p", f"bag_dir:={bag.parent}"], log_dir)
+        processes.append(experiment)
+        solver.wait_for("loaded", timeout_s=900)
+        for proc in processes[1:1 + len(CONTROLLED)]:
+            proc.wait_for("joined lockstep", timeout_s=120)
+        experiment.wait_for("ready", timeout_s=120)
+
+        client = ActionClient(node, RunActivity, "/experiment/run_activity")
+        if not client.wait_for_server(timeout_sec=60.0):
+            raise RuntimeError("/experiment/run_activity did not appear")
+        goal = RunActivity.Goal(activity=args.activity, cycles=args.cycles, record=not args.no_record,
+                                bag_path=str(bag), seed=args.seed)
+        last_line = [0.0]
+
+        def feedback_callback(feedback_msg):
+            fb = feedback_msg.feedback
+            if time.monotonic() - last_line[0] > 1.0:
+                last_line[0] = time.monotonic()
+                print(f"  t = {fb.sim_time_s:6.2f} s  {fb.phase:<8} cycle {fb.cycle}  "
+                      f"flexion {math.degrees(fb.flexion_rad):6.1f} deg", flush=True)
+
+        wall0 = time.monotonic()
+        send = client.send_goal_async(goal, feedback_callback=feedback_callback)
+        rclpy.spin_until_future_complete(node, send, timeout_sec=60.0)
+        handle = send.result()
+        if handle is None or not handle.accepted:
+            raise RuntimeError("the experiment node rejected the goal")
+        result_future = handle.get_result_async()
+        deadline = time.monotonic() + args.timeout_s
+        while not result_future.done():
+            rclpy.spin_once(node, timeout_sec=0.1)
+            if time.monotonic() > deadline:
+                handle.cancel_goal_async()
+                raise RuntimeError(f"run did not finish within {args.timeout_s:.0f} s")
+            for proc in processes:
+                if proc.popen.poll() is not None:
+                    raise RuntimeError(f"{proc.name} died during the run; see {proc.log_path}")
+        result = result_future.result().result
+        wall = time.monotonic() - wall0
+        print_summary(result, wall)
+        return 0 if result.success else 1
+    except KeyboardInterrupt:
+        print("\nkneesim: interrupted; stopping the rig", file=sys.stderr)
+        return 130
+    except RuntimeError as exc:
+        print(f"kneesim: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        stop_all()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def print_summary(result, wall_s: float) -> None:
+    print()
+    print(f"run: {'complete' if result.success else 'FAILED'} ({result.message})")
+    print(f"  flexion range reached     {math.degrees(result.flexion_min_rad):6.1f} to "
+          f"{math.degrees(result.flexion_max_rad):6.1f} deg")
+    print(f"  peak quadriceps load      {result.peak_quadriceps_load_n:8.1f} N")
+    print("  controller tracking RMS (run phase):")
+    for item in result.tracking_rms:
+        value, unit = item.value, item.unit
+        if unit == "m":
+            value, unit = value * 1e3, "mm"
+        print(f"    {item.name:<14} {value:10.3f} {unit}")
+    print(f"  real-time factor          {result.real_time_factor:8.2f} (simulated s per wall s, run phase)")
+    print(f"  wall time                 {wall_s:8.1f} s")
+    if result.bag_path:
+        print(f"  bag                       {result.bag_path}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
