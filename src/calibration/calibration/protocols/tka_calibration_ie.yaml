@@ -1,0 +1,15 @@
+# The calibration target of seed ch. 7 (METHODS 8): I-E rotation at 30, 60 and
+# 90 deg flexion under internal and external torques of 5 to 10 N m in 1 N m
+# steps (the part of tka_envelope.yaml the cost compares). Each direction
+# starts from the settled unloaded state and jumps to 5 N m, then ramps.
+# Boundary conditions as in tka_envelope.yaml. SI units.
+format: kneesim-laxity/1
+name: tka_calibration_ie
+description: I-E torque 5-10 N m (both directions) at 30, 60, 90 deg; the dual-phase calibration cost
+flexion_deg: [30.0, 60.0, 90.0]
+compression_n: 50.0
+gravity: false
+tests:
+  - name: ie_torque
+    load_kind: ie_torque
+    loads: [-10, -9, -8, -7, -6, -5, 5, 6, 7, 8, 9, 10]
