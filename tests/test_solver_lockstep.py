@@ -95,3 +95,40 @@ def test_two_runs_with_the_same_configuration_give_identical_kinematics(launch, 
     assert len(common) >= 25
     for tick in common:
         assert first[tick] == second[tick], f"runs differ at tick {tick}"
+
+
+def test_composed_and_distributed_runs_agree(launch, graph):
+    """The same nodes in one process give the same ticks as separate processes."""
+    from knee_msgs.msg import KneeKinematics
+    from knee_solver.ros.solver_node import STATE_QOS
+
+    def run(start):
+        kinematics = graph.collect(KneeKinematics, "/knee/kinematics", STATE_QOS)
+        states = collect_rig_states(graph)
+        procs = start()
+        assert resume(graph).success
+        graph.spin_until(lambda: any(s.tick >= 30 for s in states), timeout_s=120, what="30 ticks")
+        for proc in procs:
+            proc.stop()
+        graph.spin_for(0.2)
+        return {(k.header.stamp.sec * 10**9 + k.header.stamp.nanosec) // 5_000_000: k.tibiofemoral
+                for k in kinematics}
+
+    def distributed():
+        solver, controllers = start_rig(launch)
+        return [solver, *controllers.values()]
+
+    def composed():
+        proc = launch("kks_rig", "composed_rig", "--ros-args", "-p", "watchdog_timeout_s:=1.0")
+        proc.wait_for_output("composed:", timeout_s=MODEL_BUILD_TIMEOUT_S)
+        proc.wait_for_output("joined lockstep", timeout_s=60)
+        graph.spin_until(lambda: proc.output().count("joined lockstep") >= len(CONTROLLERS), timeout_s=60,
+                         what="all composed controllers joined")
+        return [proc]
+
+    a = run(distributed)
+    b = run(composed)
+    common = sorted(set(a) & set(b))
+    assert len(common) >= 25
+    for tick in common:
+        assert a[tick] == b[tick], f"composed and distributed differ at tick {tick}"

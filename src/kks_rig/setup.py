@@ -38,6 +38,7 @@ setup(
             "experiment_node = kks_rig.ros.experiment_node:main",
             "run_experiment = kks_rig.ros.run_experiment:main",
             "live_view_node = kks_rig.ros.live_view_node:main",
+            "composed_rig = kks_rig.ros.composed_rig:main",
             "hip_is_controller = kks_rig.ros.controller_node:main_hip_is",
             "hip_flexion_controller = kks_rig.ros.controller_node:main_hip_flexion",
             "ankle_flexion_controller = kks_rig.ros.controller_node:main_ankle_flexion",
