@@ -35,6 +35,7 @@ setup(
     entry_points={
         "console_scripts": [
             "solver_node = knee_solver.ros.solver_node:main",
+            "trial_worker = knee_solver.ros.trial_worker:main",
         ],
     },
 )

@@ -34,6 +34,9 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
+            "study = probabilistic.ros.study_node:main",
+            "study_node = probabilistic.ros.study_node:main",
+            "study_client = probabilistic.ros.study_client:main",
         ],
     },
 )

@@ -51,6 +51,7 @@ __all__ = [
     "Dispatcher",
     "ResultStore",
     "StudyResult",
+    "StudyInterrupted",
     "StudySpec",
     "TrialBatchResult",
     "parse_study",
@@ -66,6 +67,10 @@ class Dispatcher(Protocol):
     """Where trials run: ``submit(fn, x)`` returns a Future of ``fn(x)``."""
 
     def submit(self, fn: Callable, /, *args: Any) -> Future: ...
+
+
+class StudyInterrupted(Exception):
+    """Raised by ``run_trials`` / ``run_study`` when ``should_stop()`` turned true; stored results are kept."""
 
 
 class _Inline:
@@ -183,6 +188,7 @@ def run_trials(
     retries: int = 1,
     rerun_failed: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> TrialBatchResult:
     """Run the trials of ``x`` not already in the store.
 
@@ -209,6 +215,10 @@ def run_trials(
         ``progress(n_done, n_total)`` after each finished trial (stored ones
         count as done). An exception raised here interrupts the run; results
         stored so far are kept.
+    should_stop : callable, optional
+        Polled every 0.1 s while trials run; when it returns True the pending
+        trials are cancelled and ``StudyInterrupted`` is raised (stored
+        results are kept, so a rerun resumes).
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
     if x.ndim != 2 or x.shape[1] != len(names):
@@ -249,7 +259,10 @@ def run_trials(
             while queue and len(pending) < limit:
                 i = queue.pop(0)
                 pending[dispatcher.submit(model, x[i:i + 1].copy())] = (i, 1)
-            finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+            if should_stop is not None and should_stop():
+                raise StudyInterrupted(f"stopped with {len(pending)} trial(s) in flight")
+            finished, _ = wait(list(pending), return_when=FIRST_COMPLETED,
+                               timeout=None if should_stop is None else 0.1)
             # Handle in trial order so the store's line order does not depend on timing.
             for fut in sorted(finished, key=lambda f: pending[f][0]):
                 i, attempt = pending.pop(fut)
@@ -396,6 +409,7 @@ def run_study(
     max_in_flight: int | None = None,
     retries: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> StudyResult:
     """Run a study: build its trials, run the missing ones, assemble the outputs.
 
@@ -409,7 +423,7 @@ def run_study(
         Model revision string, part of every trial key.
     store_path : path, optional
         JSONL result store; rerunning with the same path resumes.
-    dispatcher, max_in_flight, retries, progress
+    dispatcher, max_in_flight, retries, progress, should_stop
         See ``run_trials``.
 
     Notes
@@ -423,7 +437,7 @@ def run_study(
     store = ResultStore(store_path) if store_path is not None else None
     names = spec.inputs.names
     common = dict(names=names, revision=revision, store=store, dispatcher=dispatcher,
-                  max_in_flight=max_in_flight, retries=retries, progress=progress)
+                  max_in_flight=max_in_flight, retries=retries, progress=progress, should_stop=should_stop)
     if spec.method in ("mc", "lhs"):
         samples = sample(spec.inputs, spec.n_trials, rng=np.random.default_rng(spec.seed), method=spec.method)
         batch = run_trials(model, samples.x, **common)

@@ -1,0 +1,111 @@
+"""Command line: run a study file locally (process pool, no ROS).
+
+    python -m probabilistic.core.cli run <study.yaml | bundled name> --out DIR [--workers N]
+    python -m probabilistic.core.cli check <study.yaml>
+
+Rerunning with the same ``--out`` resumes (only missing trials run). Writes
+``DIR/trials.jsonl`` (the result store), ``DIR/provenance.json`` (study file,
+revisions, seeds, git revision) and ``DIR/report/`` (see ``report``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from .study import StudyInterrupted
+
+__all__ = ["main", "run_file", "write_provenance"]
+
+
+def _git_revision() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip() if out.returncode == 0 else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def write_provenance(study, source_path: str | Path, out_dir: Path, results, *, wall_time_s: float,
+                     dispatcher: str) -> Path:
+    from .studyfile import case_model
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    src = Path(source_path)
+    if src.is_file():
+        shutil.copyfile(src, out_dir / "study.yaml")
+    prov = {"study": study.name, "source": str(source_path), "git_revision": _git_revision(),
+            "case_revisions": {c.name: case_model(study, c).revision for c in study.cases},
+            "analyses": [dict(a) for a in study.analyses], "dispatcher": dispatcher,
+            "wall_time_s": wall_time_s,
+            "trials": {f"{r.case}/{r.analysis}": {"n": int(r.x.shape[0]), "failed": len(r.failures),
+                                                   "dispatched": r.n_dispatched} for r in results}}
+    path = out_dir / "provenance.json"
+    path.write_text(json.dumps(prov, indent=1))
+    return path
+
+
+def run_file(path: str, out: str, *, workers: int = 1, figures: bool = True, progress=None):
+    """Run a study file with a local process pool (``workers`` = 0: inline, this process)."""
+    from .report import write_report
+    from .studyfile import load_study_file, run_study_file
+
+    study = load_study_file(path)
+    start = time.monotonic()
+    if workers > 0:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            results = run_study_file(study, out, dispatcher=pool, max_in_flight=workers, progress=progress)
+    else:
+        results = run_study_file(study, out, progress=progress)
+    wall = time.monotonic() - start
+    write_provenance(study, path, Path(out), results, wall_time_s=wall, dispatcher=f"process pool x{workers}")
+    report = write_report(study, results, out, figures=figures)
+    return study, results, report, wall
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m probabilistic.core.cli")
+    sub = ap.add_subparsers(dest="verb", required=True)
+    r = sub.add_parser("run", help="run (or resume) a study file locally")
+    r.add_argument("study")
+    r.add_argument("--out", required=True, help="output directory (an existing one is resumed)")
+    r.add_argument("--workers", type=int, default=1, help="worker processes (0 = inline)")
+    r.add_argument("--no-figures", action="store_true")
+    c = sub.add_parser("check", help="validate a study file")
+    c.add_argument("study")
+    args = ap.parse_args(argv)
+    from .studyfile import estimate_trials, load_study_file
+    try:
+        if args.verb == "check":
+            s = load_study_file(args.study)
+            print(f"{s.name}: {len(s.cases)} case(s), {len(s.names)} input(s), "
+                  f"about {estimate_trials(s)} trial(s)")
+            return 0
+
+        def progress(done, total, failed):
+            print(f"\rtrials {done}/{total} failed {failed}", end="", file=sys.stderr, flush=True)
+
+        study, results, report, wall = run_file(args.study, args.out, workers=args.workers,
+                                                figures=not args.no_figures, progress=progress)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, StudyInterrupted):
+        print("\ninterrupted; rerun the same command to resume", file=sys.stderr)
+        return 130
+    n = sum(r.x.shape[0] for r in results)
+    nf = sum(len(r.failures) for r in results)
+    nd = sum(r.n_dispatched for r in results)
+    print(f"\n{study.name}: {n} trials ({nd} run now, {nf} failed) in {wall:.1f} s; report {report}")
+    return 0 if nf == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
