@@ -20,6 +20,8 @@ Overrides (all optional, SI units, a study maps each random input to one entry):
       <name or bundle>:                     # a bundle name applies to all its ligaments
         reference_strain: 0.03              # absolute
         reference_strain_delta: -0.01       # added to the specimen's value
+        slack_length_delta_m: 0.01          # slack length change (via the reference strain of the
+                                            # mean fibre: eps' = L / (L / (1 + eps) + d) - 1)
         linear_stiffness_n_per_strain: 5000 # absolute
         stiffness_scale: 1.2                # multiplies the specimen's value
         origin_shift_m: [dx, dy, dz]        # added to every fibre origin, specimen frame
@@ -149,7 +151,8 @@ def parse_request(*, specimen: str, protocol: Any, overrides: Any = None, output
     ov = _load_yaml_field(overrides, "overrides_yaml")
     unknown = set(ov) - {"ligaments", "inputs"}
     if unknown:
-        raise _bad(f"overrides_yaml: unknown key(s) {sorted(unknown)}; expected 'ligaments', 'inputs'")
+        # Component alignment (``components``) and muscle load shares (``loads``) are not overridable yet.
+        raise _bad(f"overrides_yaml: unsupported key(s) {sorted(unknown)}; supported: 'ligaments', 'inputs'")
     if not isinstance(timeout_s, (int, float)) or not math.isfinite(timeout_s) or timeout_s < 0:
         raise _bad(f"timeout_s: must be a finite number >= 0, got {timeout_s!r}")
     if PROTOCOLS[kind].needs_model and not specimen:
@@ -224,7 +227,7 @@ def model_revision(protocol_type: str) -> str:
 
 # ---------------------------------------------------------------- overrides
 
-_LIG_KEYS = {"reference_strain", "reference_strain_delta", "linear_stiffness_n_per_strain", "stiffness_scale",
+_LIG_KEYS = {"reference_strain", "reference_strain_delta", "slack_length_delta_m", "linear_stiffness_n_per_strain", "stiffness_scale",
              "origin_shift_m", "insertion_shift_m", "origin_shift_anatomical_m", "insertion_shift_anatomical_m"}
 _ANAT_AXES = {"anterior": 0, "superior": 1, "medial": 2}
 
@@ -289,6 +292,16 @@ def apply_overrides(specimen, overrides: Mapping[str, Any]):
                     raise _bad(f"{where}.reference_strain_delta: ligament {lig.name} is defined by its slack "
                                "length, not a reference strain")
                 ch["reference_strain"] = base + d
+            if "slack_length_delta_m" in fields:
+                d = _number(fields["slack_length_delta_m"], f"{where}.slack_length_delta_m")
+                eps = ch.get("reference_strain", cur_strain)
+                if eps is None:
+                    raise _bad(f"{where}.slack_length_delta_m: ligament {lig.name} has no reference strain")
+                length = float(np.mean(lig.reference_length_m))
+                slack = length / (1.0 + eps) + d
+                if not slack > 0:
+                    raise _bad(f"{where}.slack_length_delta_m: slack length would be {slack} m")
+                ch["reference_strain"] = length / slack - 1.0
             k = ch.get("linear_stiffness_n_per_strain", lig.linear_stiffness_n_per_strain)
             if "linear_stiffness_n_per_strain" in fields:
                 k = _number(fields["linear_stiffness_n_per_strain"], f"{where}.linear_stiffness_n_per_strain")
