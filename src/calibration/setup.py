@@ -34,6 +34,10 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
+            "laxity = calibration.core.cli:laxity_main",
+            "calibrate = calibration.core.cli:calibrate_main",
+            "laxity_node = calibration.ros.laxity_node:main",
+            "calibrate_node = calibration.ros.calibrate_node:main",
         ],
     },
 )

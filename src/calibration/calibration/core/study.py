@@ -59,11 +59,19 @@ _COST = {"tests", "flexion_deg", "flexion_rad", "load_abs_min", "load_abs_max", 
 _REPORT = {"envelope_protocol", "dkb_flexion_deg", "dkb_ligaments"}
 
 
-def resolve_protocol(name_or_path: str | os.PathLike):
-    """A bundled protocol name (``calibration/protocols/<name>.yaml``) or a YAML path, loaded."""
+def _relative(name_or_path, base_dir):
+    p = Path(name_or_path)
+    if base_dir is not None and not p.is_absolute() and (Path(base_dir) / p).exists():
+        return Path(base_dir) / p
+    return p
+
+
+def resolve_protocol(name_or_path: str | os.PathLike, base_dir: str | os.PathLike | None = None):
+    """A bundled protocol name (``calibration/protocols/<name>.yaml``) or a YAML path
+    (relative paths also tried against ``base_dir``), loaded."""
     from knee_solver.core.protocols import load_protocol
 
-    p = Path(name_or_path)
+    p = _relative(name_or_path, base_dir)
     if p.suffix.lower() not in (".yaml", ".yml"):
         bundled = PACKAGE_DIR / "protocols" / f"{name_or_path}.yaml"
         if not bundled.is_file():
@@ -73,11 +81,11 @@ def resolve_protocol(name_or_path: str | os.PathLike):
     return load_protocol(p)
 
 
-def resolve_specimen(name_or_path: str | os.PathLike) -> Path:
+def resolve_specimen(name_or_path: str | os.PathLike, base_dir: str | os.PathLike | None = None) -> Path:
     """A bundled specimen name or a specimen directory (or its specimen.yaml)."""
     from knee_solver.core.specimen import bundled_specimen_path
 
-    p = Path(name_or_path)
+    p = _relative(name_or_path, base_dir)
     if p.is_file():
         return p.parent
     if p.is_dir():
@@ -111,8 +119,11 @@ def _angles(where, entry):
     raise ValueError(f"{where}: missing flexion_deg")
 
 
-def parse_study(raw: Any, *, source: str = "<calibration>") -> CalibrationStudy:
-    """Validate a calibration config mapping. Errors name ``source`` and the field."""
+def parse_study(raw: Any, *, source: str = "<calibration>", base_dir: str | os.PathLike | None = None) -> CalibrationStudy:
+    """Validate a calibration config mapping. Errors name ``source`` and the field.
+
+    Relative specimen and protocol paths are tried against ``base_dir`` (the config's directory).
+    """
     if not isinstance(raw, Mapping):
         raise ValueError(f"{source}: top level must be a mapping")
     bad = sorted(set(raw) - _TOP)
@@ -124,11 +135,11 @@ def parse_study(raw: Any, *, source: str = "<calibration>") -> CalibrationStudy:
         if key not in raw:
             raise ValueError(f"{source}: {key}: missing")
     try:
-        specimen_dir = resolve_specimen(raw["specimen"])
+        specimen_dir = resolve_specimen(raw["specimen"], base_dir)
     except FileNotFoundError as err:
         raise ValueError(f"{source}: specimen: {err}") from None
     try:
-        protocol = resolve_protocol(raw["protocol"])
+        protocol = resolve_protocol(raw["protocol"], base_dir)
     except FileNotFoundError as err:
         raise ValueError(f"{source}: protocol: {err}") from None
     c = raw["cost"]
@@ -176,7 +187,7 @@ def parse_study(raw: Any, *, source: str = "<calibration>") -> CalibrationStudy:
     if bad:
         raise ValueError(f"{source}: report: unknown key(s) {bad}; allowed: {sorted(_REPORT)}")
     try:
-        env = resolve_protocol(rp["envelope_protocol"]) if "envelope_protocol" in rp else protocol
+        env = resolve_protocol(rp["envelope_protocol"], base_dir) if "envelope_protocol" in rp else protocol
     except FileNotFoundError as err:
         raise ValueError(f"{source}: report.envelope_protocol: {err}") from None
     dkb = tuple(math.radians(float(a)) for a in rp.get("dkb_flexion_deg", []))
@@ -194,7 +205,7 @@ def load_study(path: str | os.PathLike) -> CalibrationStudy:
         raw = yaml.safe_load(p.read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError) as err:
         raise ValueError(f"{p}: cannot read calibration config: {err}") from None
-    return parse_study(raw, source=str(p))
+    return parse_study(raw, source=str(p), base_dir=p.parent)
 
 
 def available_workers() -> int:
@@ -376,7 +387,8 @@ def run_calibration(study: CalibrationStudy, experiment_path: str | os.PathLike,
     resume : continue from ``out_dir/checkpoints``; without it existing checkpoints are an error
     workers : parallel evaluations (default: available cores); 1 runs serially in-process
     progress : ``progress(phase_name, AnnealState)`` after every temperature; True stops
-    outputs : write specimen, curves, plots and DKB strains (False: report only)
+    outputs : write specimen, curves, plots and DKB strains (False: report only); a run
+        stopped by ``progress`` writes the report only
 
     Returns
     -------
@@ -432,7 +444,9 @@ def run_calibration(study: CalibrationStudy, experiment_path: str | os.PathLike,
         "first_phase": first,
     }
     out.mkdir(parents=True, exist_ok=True)
-    if outputs:
+    canceled = any(p.result.status == 2 for p in result.phases)
+    summary["canceled"] = canceled
+    if outputs and not canceled:
         from knee_solver.core.specimen import load_specimen
         from .cost import _base_parts
 
