@@ -56,6 +56,7 @@ only the ligaments are rebuilt when overrides change them.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import time
@@ -211,8 +212,11 @@ def _hash_files(paths: Sequence[Path]) -> str:
     return h.hexdigest()[:16]
 
 
+@functools.lru_cache(maxsize=None)
 def model_revision(protocol_type: str) -> str:
     """Revision of the code a protocol's results depend on (part of every trial key).
+
+    Hashed once per process (the code a process runs is the code it imported).
 
     ``analytic``: this module; solver protocols: every ``knee_solver.core``
     source file. A worker reports it with each result so an orchestrator can
@@ -452,19 +456,21 @@ def _analytic(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
         if diverge["input"] not in inputs:
             raise _bad(f"protocol.diverge_if.input: {diverge['input']!r} is not one of the inputs {list(inputs)}")
     y = analytic_function(str(proto.get("function", "smooth")), x, n_points)
-    # The cost: wall time spent in slices, so cancel and timeout are honoured within ~10 ms.
-    end = time.monotonic() + cost_s
+    # The cost, in slices so cancel and timeout are honoured within ~10 ms: wall time asleep
+    # ("sleep"), or CPU time of this thread spinning ("busy", CPU-bound like the solver).
+    clock = time.monotonic if mode == "sleep" else time.thread_time
+    end = clock() + cost_s
     steps = 0
     while True:
         ctx.check()
-        left = end - time.monotonic()
+        left = end - clock()
         if left <= 0:
             break
         if mode == "sleep":
             time.sleep(min(left, 0.01))
         else:
-            stop = time.monotonic() + min(left, 0.01)
-            while time.monotonic() < stop:
+            stop = clock() + min(left, 0.01)
+            while clock() < stop:
                 steps += 1
         ctx.progress(1.0 - max(left, 0.0) / cost_s if cost_s > 0 else 1.0)
     if diverge is not None and float(inputs[diverge["input"]]) > _number(diverge["above"], "protocol.diverge_if.above"):
