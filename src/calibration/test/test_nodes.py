@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = [pytest.mark.ros]
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # each runs the model for minutes
 
 DATA = Path(__file__).resolve().parent / "data"
 START_TIMEOUT_S = 120.0

@@ -1,0 +1,53 @@
+"""Evidence: calibrating a specimen whose true ligament parameters are known recovers its envelope.
+
+The 'true' knee is ps_tka with a reduced variable set perturbed (sMCL bundle
+stiffness +40 %, LCL reference strain +0.02); its I-E curve at 30 deg
+(+/-5 and +/-8 N m) is 'measured' with Gaussian noise (0.2 deg, seeded) and
+calibration starts from the literature values. Tolerance: RMS after < 1 deg
+(our target; the seed reached 2.4 deg) and below the uncalibrated RMS. The
+full 16-variable run is the benchmark's (bench_calibration.py).
+"""
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from calibration.core.cost import evaluate_curves
+from calibration.core.curves import Curve, write_curves_csv
+from calibration.core.study import load_study, resolve_specimen, run_calibration
+
+pytestmark = [pytest.mark.slow]  # about 40 model evaluations
+
+TRUE = {"sMCL.linear_stiffness": 3080.0, "LCL.reference_strain": 0.08}
+NOISE_RAD = math.radians(0.2)
+
+
+def test_calibration_recovers_a_known_specimens_envelope(tmp_path):
+    protocol = {"format": "kneesim-laxity/1", "name": "evidence_ie", "flexion_deg": [30.0], "compression_n": 50.0,
+                "settle": {"force_tol_n": 0.5, "moment_tol_nm": 0.05, "kinetic_energy_tol_j": 1.0e-5},
+                "tests": [{"name": "ie_torque", "load_kind": "ie_torque", "loads": [-8, -5, 5, 8]}]}
+    (tmp_path / "protocol.yaml").write_text(yaml.safe_dump(protocol))
+    config = {"format": "kneesim-calibration/1", "specimen": "ps_tka", "protocol": "protocol.yaml",
+              "cost": {"tests": ["ie_torque"], "flexion_deg": [30.0], "load_abs_min": 5, "load_abs_max": 10,
+                       "norm": "sum_abs"},
+              "representation": {"I": "spring"},
+              "annealing": {"seed": 11, "phases": [{"name": "I", "T0": 0.02, "rt": 0.5, "ns": 2, "nt": 2,
+                                                     "neps": 2, "eps": 1e-3, "max_evals": 40}],
+                            "variables": [
+                                {"name": "sMCL.linear_stiffness", "initial": 2200.0, "lower": 880.0, "upper": 3520.0,
+                                 "phases": ["I"]},
+                                {"name": "LCL.reference_strain", "initial": 0.06, "lower": 0.02, "upper": 0.1,
+                                 "phases": ["I"]}]}}
+    (tmp_path / "cal.yaml").write_text(yaml.safe_dump(config))
+    study = load_study(tmp_path / "cal.yaml")
+    truth = evaluate_curves(resolve_specimen("ps_tka"), study.protocol, TRUE, representation="spring")
+    rng = np.random.default_rng(2024)
+    measured = [Curve(c.test, "experiment", c.flexion_rad, c.load_kind, c.load,
+                      c.response + rng.normal(0.0, NOISE_RAD, c.response.shape), c.converged) for c in truth]
+    write_curves_csv(tmp_path / "experiment.csv", measured)
+    result, summary = run_calibration(study, tmp_path / "experiment.csv", tmp_path / "out", workers=2, outputs=False)
+    assert summary["rms_after_deg"] < 1.0
+    assert summary["rms_after_deg"] < summary["rms_before_deg"]
+    assert result.nfev == 40
