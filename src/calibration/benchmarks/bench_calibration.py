@@ -80,7 +80,8 @@ def main(argv=None) -> int:
 
             def counted(x):
                 n[0] += 1
-                return f(x) if math.isfinite(v := f(x)) else 1e6
+                v = f(x)
+                return v if math.isfinite(v) else 1e6
 
             t = time.perf_counter()
             r = dual_annealing(counted, list(zip(lo, hi)), x0=x0, maxfun=budget, seed=args.seed, no_local_search=True)
