@@ -89,12 +89,15 @@ class ExperimentNode(Node):
             description="Specimen the solver runs (for the bag's provenance)", read_only=True))
         d("rig_config", "", ParameterDescriptor(description="Rig YAML the solver runs (provenance)", read_only=True))
         d("bag_dir", "bags", ParameterDescriptor(description="Directory for recorded runs", read_only=True))
+        d("record_topics", list(RECORD_TOPICS), ParameterDescriptor(
+            description="Topics the recorder records when a goal asks to record", read_only=True))
         d("feedback_period_s", 0.2, ParameterDescriptor(description="Wall time between feedback messages [s]",
                                                         read_only=True))
         self.specimen = self.get_parameter("specimen").value
         self.rig_config = self.get_parameter("rig_config").value
         self.bag_dir = Path(self.get_parameter("bag_dir").value)
         self.feedback_period_s = float(self.get_parameter("feedback_period_s").value)
+        self.record_topics = tuple(self.get_parameter("record_topics").value)
 
         group = ReentrantCallbackGroup()
         self.lock = threading.Lock()
@@ -270,13 +273,13 @@ class ExperimentNode(Node):
         bag.parent.mkdir(parents=True, exist_ok=True)
         provenance = self._provenance(goal, profile, bag)
         argv = ["ros2", "run", "knee_bags", "recorder", "-o", str(bag), "--use-sim-time", "--stamp-source",
-                "header", "--provenance", str(provenance), *RECORD_TOPICS]
+                "header", "--provenance", str(provenance), *self.record_topics]
         log = open(str(bag) + ".recorder.log", "wb")
         proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 start_new_session=True)
         # Wait until the recorder subscribes to the topics of the run, never a fixed sleep.
         deadline = time.monotonic() + 30.0
-        probe = "/knee/kinematics"
+        probe = "/kks/rig_state" if "/kks/rig_state" in self.record_topics else self.record_topics[0]
         base = self.count_subscribers(probe)
         while self.count_subscribers(probe) <= base and time.monotonic() < deadline:
             if proc.poll() is not None:

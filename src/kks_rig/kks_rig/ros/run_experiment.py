@@ -70,6 +70,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--bag", default="", help="output bag directory (default bags/<activity>_<time>)")
     parser.add_argument("--no-record", action="store_true", help="do not record a bag")
     parser.add_argument("--mode", default="lockstep", choices=["lockstep", "free_running"])
+    parser.add_argument("--record-topics", nargs="+", default=None, help="topics to record (default: all of the run)")
+    parser.add_argument("--compare-with", default="auto",
+                        help="reference bag to compare the run with ('auto': bags/reference/<specimen>_<activity>; 'none')")
     parser.add_argument("--timeout-s", type=float, default=1800.0, help="wall-time limit of the whole run")
     return parser.parse_args(argv)
 
@@ -107,8 +110,10 @@ def main(argv=None) -> int:
                                      log_dir))
         processes.append(Process("optotrak", ["ros2", "run", "kks_rig", "optotrak_node", *ros_args,
                                               "-p", f"seed:={args.seed}"], log_dir))
-        experiment = Process("experiment", ["ros2", "run", "kks_rig", "experiment_node", *ros_args,
-                                            "-p", f"bag_dir:={bag.parent}"], log_dir)
+        experiment_args = [*ros_args, "-p", f"bag_dir:={bag.parent}"]
+        if args.record_topics:
+            experiment_args += ["-p", "record_topics:=[" + ",".join(f"'{t}'" for t in args.record_topics) + "]"]
+        experiment = Process("experiment", ["ros2", "run", "kks_rig", "experiment_node", *experiment_args], log_dir)
         processes.append(experiment)
         solver.wait_for("loaded", timeout_s=900)
         for proc in processes[1:1 + len(CONTROLLED)]:
@@ -148,6 +153,8 @@ def main(argv=None) -> int:
         result = result_future.result().result
         wall = time.monotonic() - wall0
         print_summary(result, wall)
+        if result.success and result.bag_path:
+            compare_with_reference(Path(result.bag_path), args)
         return 0 if result.success else 1
     except KeyboardInterrupt:
         print("\nkneesim: interrupted; stopping the rig", file=sys.stderr)
@@ -177,6 +184,31 @@ def print_summary(result, wall_s: float) -> None:
     print(f"  wall time                 {wall_s:8.1f} s")
     if result.bag_path:
         print(f"  bag                       {result.bag_path}")
+
+
+def reference_bag_path(specimen: str, activity: str) -> Path:
+    """bags/reference/<specimen>_<activity> of this checkout."""
+    return Path("bags") / "reference" / f"{Path(specimen).name}_{Path(activity).stem}"
+
+
+def compare_with_reference(bag: Path, args) -> None:
+    """Print the Table 7.1-style comparison of the fresh run with the reference experiment."""
+    if args.compare_with == "none":
+        return
+    reference = reference_bag_path(args.specimen, args.activity) if args.compare_with == "auto" else Path(args.compare_with)
+    if not (reference / "metadata.yaml").is_file():
+        print(f"\n(no reference bag at {reference}; scripts/make_reference_bags.sh makes them)")
+        return
+    from knee_bags.core.compare import ComparisonError, compare_bags, format_table
+    from knee_bags.core.bagio import BagError
+    try:
+        table = compare_bags([bag], [reference], model_kinematics_topic="/knee/kinematics",
+                             experiment_kinematics_topic="/optotrak/kinematics")
+    except (ComparisonError, BagError) as exc:
+        print(f"\ncomparison with {reference} failed: {exc}")
+        return
+    print(f"\nmodel (this run, ground-truth kinematics) vs experiment ({reference}, measured by the camera):")
+    print(format_table(table))
 
 
 if __name__ == "__main__":

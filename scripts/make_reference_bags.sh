@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Regenerate bags/reference/: for each bundled specimen, a deep knee bend and a
+# gait run of the specimen "as tested" -- the same specimen with perturbed
+# ligament properties (knee_solver.core.specimen_variants, fixed seeds), run
+# on the virtual rig and recorded through the noisy Optotrak camera. They are
+# synthetic stand-ins for cadaver experiments, small enough to track in git
+# (only the camera kinematics and the rig state are recorded).
+#   scripts/make_reference_bags.sh [specimen ...]
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$ROOT/scripts/setup.sh"
+# shellcheck source=/dev/null
+source "$ROOT/scripts/env.sh"
+cd "$ROOT"
+specimens=("$@")
+[[ ${#specimens[@]} -gt 0 ]] || specimens=(ps_tka cr_tka natural)
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+mkdir -p bags/reference
+seed=101
+for specimen in "${specimens[@]}"; do
+  variant="$work/${specimen}_as_tested"
+  python -m knee_solver.core.specimen_variants "$specimen" "$variant" --seed "$seed"
+  for activity in deep_knee_bend gait; do
+    out="bags/reference/${specimen}_${activity}"
+    rm -rf "$out" "$out.logs"
+    ros2 run kks_rig run_experiment --specimen "$variant" --activity "$activity" --seed "$seed" \
+      --bag "$out" --compare-with none --record-topics /optotrak/kinematics /kks/rig_state /clock
+    rm -rf "$out.logs" "$out.recorder.log"
+  done
+  seed=$((seed + 1))
+done
+du -sh bags/reference/*
