@@ -1,0 +1,60 @@
+"""Calibration config validation and the calibrated specimen file (no model runs)."""
+
+import numpy as np
+import pytest
+import yaml
+
+from calibration.core.study import PACKAGE_DIR, load_study, parse_study, write_calibrated_specimen
+from knee_solver.core.specimen import load_specimen
+
+
+def _raw():
+    return yaml.safe_load((PACKAGE_DIR / "config" / "tka_dual_phase.yaml").read_text())
+
+
+def test_bundled_dual_phase_config_has_the_16_variables_and_literature_bounds():
+    study = load_study("tka_dual_phase")
+    names = [v.name for v in study.annealing.variables]
+    assert len(names) == 16
+    phase2 = [v.name for v in study.annealing.variables if "II" in v.phases]
+    assert len(phase2) == 8 and all(n.endswith(".reference_strain") for n in phase2)
+    for v in study.annealing.variables:
+        if v.name.endswith("reference_strain"):
+            assert (v.lower, v.upper) == pytest.approx((v.initial - 0.04, v.initial + 0.04))
+        elif v.name.endswith("linear_stiffness"):
+            assert (v.lower, v.upper) == pytest.approx((0.4 * v.initial, 1.6 * v.initial))
+        else:
+            assert (v.lower, v.upper) == (-0.003, 0.003)
+    assert study.representation == {"I": "spring", "II": "fibre_reinforced"}
+    assert np.allclose(np.degrees(study.cost.flexion_rad), [30, 60, 90])
+
+
+@pytest.mark.parametrize("change, text", [
+    (lambda r: r.update(format="x"), "format"),
+    (lambda r: r.update(protocol="no_such_protocol"), "protocol: no bundled protocol"),
+    (lambda r: r["cost"].update(tests=["vv_torque"]), "cost.tests: 'vv_torque' is not a test"),
+    (lambda r: r["cost"].update(norm="max"), "cost.norm"),
+    (lambda r: r["annealing"]["variables"][0].update(name="ALC.colour"), "('ALC.colour'): name must be"),
+    (lambda r: r.update(representation={"I": "rope"}), "representation.I"),
+    (lambda r: r.update(extra=1), "unknown key(s) ['extra']"),
+])
+def test_config_errors_name_the_field(change, text):
+    raw = _raw()
+    change(raw)
+    with pytest.raises(ValueError) as err:
+        parse_study(raw, source="cal.yaml")
+    assert "cal.yaml" in str(err.value) and text in str(err.value)
+
+
+def test_calibrated_specimen_file_loads_back_with_the_new_values(tmp_path):
+    study = load_study("tka_dual_phase")
+    values = {"sMCL.linear_stiffness": 3000.0, "LCL_middle.reference_strain": 0.075,
+              "LCL.femoral_offset_superior_m": 0.002}
+    out = write_calibrated_specimen(study.specimen_dir, values, tmp_path / "spec")
+    base, new = load_specimen(study.specimen_dir), load_specimen(out)
+    assert sum(lg.linear_stiffness_n_per_strain for lg in new.ligaments if lg.bundle == "sMCL") == pytest.approx(3000.0)
+    assert new.ligament("LCL_middle").reference_strain == 0.075
+    d = new.ligament("LCL_anterior").origin_m - base.ligament("LCL_anterior").origin_m
+    assert np.linalg.norm(d) == pytest.approx(0.002, rel=1e-6)
+    a, b = new.ligament("PT"), base.ligament("PT")
+    assert np.array_equal(a.origin_m, b.origin_m) and a.linear_stiffness_n_per_strain == b.linear_stiffness_n_per_strain
