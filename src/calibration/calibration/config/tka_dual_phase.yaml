@@ -14,7 +14,7 @@
 # Cost: sum of |model - experiment| I-E rotation (rad) over internal and
 # external torques 5..10 N m in 1 N m steps at 30, 60 and 90 deg (36 points),
 # the seed's summed differences. Phase I: spring ligaments, all 16 variables.
-# Phase II: fibre-reinforced ligaments, the 10 strains, from phase I's optimum.
+# Phase II: fibre-reinforced ligaments, the 8 strains, from phase I's optimum.
 format: kneesim-calibration/1
 specimen: ps_tka
 protocol: tka_calibration_ie

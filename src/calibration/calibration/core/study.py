@@ -410,7 +410,8 @@ def run_calibration(study: CalibrationStudy, experiment_path: str | os.PathLike,
     diff0, _ = residuals(curves_before, experiment, study.cost)
     cost_before = costs[last](start)
     if not math.isfinite(cost_before):
-        raise RuntimeError(f"cost at the initial values is not finite: {costs[last].last_error}")
+        raise RuntimeError(f"phase {last}: cost at the initial values is not finite "
+                           f"(representation {study.representation[last]}): {costs[last].last_error}")
     workers = available_workers() if workers is None else int(workers)
     executor = None
     if workers > 1:
