@@ -349,7 +349,60 @@ def ligament_kernel(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start, b
     ``R, p, v, w``: body poses and velocities (bodies.py). ``node_x, node_v``:
     (n_nodes, 3) float64. ``body_force``, ``body_moment`` (n_bodies, 3) and
     ``node_force`` (n_nodes, 3) are accumulated into (not zeroed); the fibre
-    (n_fibres,) and bundle (n_bundles,) outputs are overwritten.
+    (n_fibres,) and bundle (n_bundles,) outputs are overwritten. Every wrapped
+    path is resolved afresh (see :func:`ligament_kernel_frozen` for the cached form).
+    """
+    n_f = fibre_bundle.shape[0]
+    n_chain = 2 + 2 * MAX_SURFACES_PER_PATH
+    ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start,
+                           bundle_wrap_count, wrap_surface_index, surface_kind, surface_body,
+                           surface_centre_m, surface_axis, surface_radius_m, surface_radii_m,
+                           fibre_bundle, fibre_is_membrane, fibre_origin_body, fibre_origin_m,
+                           fibre_insertion_body, fibre_insertion_m, fibre_k, fibre_transition,
+                           fibre_damping, fibre_slack, point_body, point_body_m, point_node,
+                           triangle_points, triangle_dm_inv, triangle_area, triangle_mu,
+                           triangle_thickness, segment_points, segment_fibre, segment_slack,
+                           dashpot_points, dashpot_c, contact_point, contact_surface, contact_k,
+                           R, p, v, w, node_x, node_v, body_force, body_moment, node_force,
+                           fibre_length, fibre_strain, fibre_force, bundle_length, bundle_strain,
+                           bundle_force, np.empty((n_f, n_chain, 3)),
+                           np.empty((n_f, n_chain), dtype=np.int64), np.zeros(n_f, dtype=np.int64),
+                           np.zeros(n_f), True)
+
+
+@njit(cache=True)
+def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start,
+                           bundle_wrap_count, wrap_surface_index, surface_kind, surface_body,
+                           surface_centre_m, surface_axis, surface_radius_m, surface_radii_m,
+                           fibre_bundle, fibre_is_membrane, fibre_origin_body, fibre_origin_m,
+                           fibre_insertion_body, fibre_insertion_m, fibre_k, fibre_transition,
+                           fibre_damping, fibre_slack, point_body, point_body_m, point_node,
+                           triangle_points, triangle_dm_inv, triangle_area, triangle_mu,
+                           triangle_thickness, segment_points, segment_fibre, segment_slack,
+                           dashpot_points, dashpot_c, contact_point, contact_surface, contact_k,
+                           R, p, v, w, node_x, node_v,
+                           body_force, body_moment, node_force, fibre_length, fibre_strain,
+                           fibre_force, bundle_length, bundle_strain, bundle_force,
+                           wrap_points_body_m, wrap_point_body, wrap_n_points, wrap_arc_length_m,
+                           refresh):
+    """:func:`ligament_kernel` with wrapped-path geometry frozen between refreshes.
+
+    Extra arguments (the path cache, in/out): ``wrap_points_body_m``
+    (n_fibres, 2 + 2 MAX_SURFACES_PER_PATH, 3) float64, m, the chain points
+    P, t_in, t_out, ..., Q of each wrapped spring fibre in the frame of the
+    body carrying each point; ``wrap_point_body`` (n_fibres, same) int64;
+    ``wrap_n_points`` (n_fibres,) int64, 0 = not cached; ``wrap_arc_length_m``
+    (n_fibres,) float64, m, total surface-arc length; ``refresh`` bool.
+
+    With ``refresh`` (or for a fibre not yet cached) the shortest path is
+    resolved and stored. Otherwise the stored tangent points, fixed to their
+    surface's body, and the stored arc lengths are reused: straight spans are
+    re-evaluated between the moved points, so the length and the force
+    directions follow the bodies exactly except for the tangent points'
+    sliding on the surface. Because the converged path is stationary in
+    the tangent-point positions, the length error is second order in that
+    sliding (tested in ``test_ligament``/``test_model``). Unwrapped fibres
+    are straight lines and never cached.
     """
     n_s = surface_kind.shape[0]
     # surfaces in the world
@@ -412,12 +465,51 @@ def ligament_kernel(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start, b
                 w_radii[j, i] = surface_radii_m[s, i]
                 for k in range(3):
                     w_axes[j, i, k] = s_axes[s, i, k]
-        n_pts, length = wrapped_path(P, Q, nw, w_kind, w_centre, w_axis, w_axes, w_radius,
-                                     w_radii, points, point_surface, segment_is_arc,
-                                     arc_length, active, t_in, t_out, nodes)
-        for k in range(n_pts):
-            ps = point_surface[k]
-            body_of[k] = bo if ps == -1 else (bi if ps == -2 else w_body[ps])
+        if nw == 0:
+            n_pts = 2
+            for i in range(3):
+                points[0, i] = P[i]
+                points[1, i] = Q[i]
+            segment_is_arc[0] = False
+            body_of[0] = bo
+            body_of[1] = bi
+            length = math.sqrt((Q[0] - P[0]) ** 2 + (Q[1] - P[1]) ** 2 + (Q[2] - P[2]) ** 2)
+        elif refresh or wrap_n_points[f] == 0:
+            n_pts, length = wrapped_path(P, Q, nw, w_kind, w_centre, w_axis, w_axes, w_radius,
+                                         w_radii, points, point_surface, segment_is_arc,
+                                         arc_length, active, t_in, t_out, nodes)
+            arcs = 0.0
+            for j in range(nw):
+                if active[j]:
+                    arcs += arc_length[j]
+            wrap_arc_length_m[f] = arcs
+            wrap_n_points[f] = n_pts
+            for k in range(n_pts):
+                ps = point_surface[k]
+                b = bo if ps == -1 else (bi if ps == -2 else w_body[ps])
+                body_of[k] = b
+                wrap_point_body[f, k] = b
+                for i in range(3):
+                    wrap_points_body_m[f, k, i] = ((points[k, 0] - p[b, 0]) * R[b, 0, i]
+                                                   + (points[k, 1] - p[b, 1]) * R[b, 1, i]
+                                                   + (points[k, 2] - p[b, 2]) * R[b, 2, i])
+        else:
+            n_pts = wrap_n_points[f]
+            length = wrap_arc_length_m[f]
+            for k in range(n_pts):
+                b = wrap_point_body[f, k]
+                body_of[k] = b
+                for i in range(3):
+                    points[k, i] = (p[b, i] + R[b, i, 0] * wrap_points_body_m[f, k, 0]
+                                    + R[b, i, 1] * wrap_points_body_m[f, k, 1]
+                                    + R[b, i, 2] * wrap_points_body_m[f, k, 2])
+            for k in range(n_pts - 1):
+                is_arc = (k % 2) == 1
+                segment_is_arc[k] = is_arc
+                if not is_arc:
+                    length += math.sqrt((points[k + 1, 0] - points[k, 0]) ** 2
+                                        + (points[k + 1, 1] - points[k, 1]) ** 2
+                                        + (points[k + 1, 2] - points[k, 2]) ** 2)
         rate = 0.0
         for k in range(n_pts - 1):
             if segment_is_arc[k]:

@@ -1,37 +1,67 @@
 """The virtual knee in the virtual KKS: assembly, explicit stepping, settling, outputs.
 
 A :class:`KneeModel` holds the mounted rig (:mod:`.rig`), the contact model
-(:mod:`.contact`), the ligament arrays, and the state:
+(:mod:`.contact`), the ligament model (:mod:`.ligament`: Blankevoort 1991
+bundles with geometric wrapping, or fibre-reinforced membrane sheets) and the
+state:
 
 - ``q`` (7,) rig coordinates and ``qd`` (7,) their mid-step rates;
 - the free patella: COM position (3,) m, orientation quaternion (4,)
   ``(w, x, y, z)``, COM velocity (3,) and angular velocity (3,) (world);
+- membrane particle nodes ``node_x`` / ``node_v`` (n_nodes, 3), world;
 - actuator lag states (7, 2);
+- the wrapped-path cache (tangent points of each wrapped spring fibre);
 - accumulated work of every force group (J).
 
-``step`` advances the dynamic mode in one numba loop
-(:func:`_advance`, central difference as in :mod:`.integrator`); ``settle``
-runs the same loop with kinetic damping (dynamic relaxation) with chosen
+``step`` advances the dynamic mode in one numba call (:func:`_advance`,
+central difference as in :mod:`.integrator`, every degree of freedom -- rig
+coordinates, patella, membrane nodes -- in the same loop); ``settle`` runs
+the same loop with kinetic damping (dynamic relaxation) with chosen
 coordinates fixed, loaded or free, optionally holding knee flexion with a
 stiff torsional servo between femur and tibia (the hand of the examiner);
 ``outputs`` reports poses, Grood-Suntay kinematics (with side), ligament
 and contact results, actuator channels and energies.
 
-Ligaments
----------
-When ``knee_solver.core.ligament`` is not available the model uses its own
-straight-line bundle kernel (:func:`ligament_kernel`): parallel
-tension-only Blankevoort (1991) fibres between body-fixed points,
-``f = 0.25 k e^2 / e_l`` in the toe (``0 <= e <= 2 e_l``) and
-``k (e - e_l)`` beyond, plus ``c de/dt`` while taut; wrapping surfaces and
-mid-nodes are ignored there (reported in ``KneeModel.notes``).
+Increment and mass scaling (METHODS 5)
+--------------------------------------
+The stiffest elements are the elastic-foundation contacts: a UHMWPE layer
+(K = 2.2 GPa foundation modulus over 5 mm) loaded over 4 cm^2 is a
+1.7e8 N/m spring, which on the 0.03 kg patella limits central difference to
+about 20 us. ``ModelOptions.mass_scaling_dt_s`` (default 5e-4 s) adds a
+fixed diagonal mass so the stable increment (with ``safety``) reaches that
+target: the contact stiffness is taken isotropic (every direction as stiff
+as the normal), so the bound holds whatever the pose. The added mass is
+inertia only (gravity acts on the physical masses) and is reported in
+``added_mass`` (13,) (rig coordinates 7, patella translation 3 kg,
+patella rotation 3 kg m^2, isotropic). In a deep knee bend the bodies
+accelerate at well under 1 m/s^2, so the added inertial forces stay a few
+newtons against hundreds of newtons of joint load; ``bench_solver.py`` and
+``test_model_ps_tka.py`` compare a segment with and without scaling.
 
-Mass scaling adds inertia only; gravity acts on the physical masses.
+Wrapped ligament paths are resolved every ``wrap_update_every`` increments
+and frozen in between (:func:`ligament.ligament_kernel_frozen`; the length
+error is second order in the tangent points' sliding).
+
+Work and energy
+---------------
+Each force group's work is accumulated to second order: with forces F_n at
+step n and mid-step rates v_{n-1/2}, v_{n+1/2},
+``W += F_n . (dt_old v_{n-1/2} + dt_new v_{n+1/2}) / 2``, which is exactly
+the central-difference kinetic-energy change ``0.5 v M v`` for a constant
+mass matrix, so ``outputs()['energy_j']['balance_error']`` (kinetic plus
+gravity potential minus all work) measures only the configuration
+dependence of M and rounding. Groups: ligaments (bodies and nodes),
+contact, actuator outputs, rig losses (damping, friction, end stops),
+external body loads, the flexion hold, and the energy removed by kinetic
+damping in ``settle``. Gravity enters through its potential. Membrane
+nodes carry no gravity.
+
 Determinism: no clocks or RNG; the same inputs give identical arrays.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -43,157 +73,184 @@ from . import bodies as B
 from . import contact as ct
 from . import integrator as itg
 from . import kinematics as kin
+from . import ligament as lg
 from . import rig as rg
+from .membrane import MembraneParams
 from .spatial import matrix_to_quat, quat_integrate, quat_to_matrix
 
-__all__ = ["LigamentArrays", "ligament_arrays_from_specimen", "ligament_kernel", "ligament_kernel_reference",
-           "ModelOptions", "KneeModel", "BodyLoad", "SettleResult", "Trajectory"]
+__all__ = ["ModelOptions", "KneeModel", "BodyLoad", "SettleResult", "Trajectory", "fibre_strain_energy_j",
+           "W_NAMES"]
 
 FEMUR, TIBIA, PATELLA, QUAD = (B.BODY_INDEX[n] for n in ("femur", "tibia", "patella", "quadriceps"))
-# energy/work slots
-W_LIGAMENT, W_CONTACT, W_ACTUATOR, W_EXTERNAL, W_DISSIPATED, W_HOLD = range(6)
-N_WORK = 6
+# work slots
+W_LIGAMENT, W_CONTACT, W_ACTUATOR, W_LOSSES, W_EXTERNAL, W_HOLD, W_RELAX, W_MASS = range(8)
+N_WORK = 8
+W_NAMES = ("work_ligament", "work_contact", "work_actuators", "work_rig_losses", "work_external",
+           "work_flexion_hold", "work_relaxation", "work_mass_scaling")
+N_CHAIN = 2 + 2 * lg.MAX_SURFACES_PER_PATH
 
 
-# ---------------------------------------------------------------- straight-line ligaments
-
-class LigamentArrays(NamedTuple):
-    """Fibres of all bundles packed for the kernel.
-
-    Attributes
-    ----------
-    body_a, body_b : (n,) int64, body slot of origin / insertion
-    point_a_m, point_b_m : (n, 3) float64, m, body coordinates
-    stiffness_n_per_strain : (n,) float64, per fibre
-    slack_length_m : (n,) float64
-    half_toe_strain : (n,) float64, e_l (= transition strain / 2)
-    damping_n_s_per_strain : (n,) float64, per fibre
-    bundle : (n,) int64, bundle index of each fibre
-    """
-
-    body_a: np.ndarray
-    body_b: np.ndarray
-    point_a_m: np.ndarray
-    point_b_m: np.ndarray
-    stiffness_n_per_strain: np.ndarray
-    slack_length_m: np.ndarray
-    half_toe_strain: np.ndarray
-    damping_n_s_per_strain: np.ndarray
-    bundle: np.ndarray
-
-
-def ligament_arrays_from_specimen(specimen) -> tuple[LigamentArrays, tuple[str, ...], tuple[str, ...]]:
-    """Straight-line fibre arrays of every ligament of a specimen.
-
-    Returns
-    -------
-    arrays : LigamentArrays
-    fibre_names : tuple of str, ``'<ligament>[i]'``
-    bundle_names : tuple of str, ligament names in order
-    """
-    rows = []
-    fibre_names = []
-    bundle_names = []
-    for li, lig in enumerate(specimen.ligaments):
-        bundle_names.append(lig.name)
-        n = lig.n_fibres
-        ref = np.linalg.norm(np.asarray(lig.insertion_m) - np.asarray(lig.origin_m), axis=1)
-        if lig.slack_length_m is not None:
-            l0 = np.full(n, float(lig.slack_length_m))
-        else:
-            l0 = ref / (1.0 + float(lig.reference_strain))
-        for i in range(n):
-            rows.append((B.BODY_INDEX[lig.origin_body], B.BODY_INDEX[lig.insertion_body],
-                         lig.origin_m[i], lig.insertion_m[i], lig.linear_stiffness_n_per_strain / n, l0[i],
-                         0.5 * lig.transition_strain, lig.damping_coefficient_n_s_per_strain / n, li))
-            fibre_names.append(f"{lig.name}[{i}]")
-    return pack_ligaments(rows), tuple(fibre_names), tuple(bundle_names)
-
-
-def pack_ligaments(rows: Sequence[tuple]) -> LigamentArrays:
-    """Pack ``(body_a, body_b, point_a, point_b, k, l0, e_l, c, bundle)`` rows."""
-    n = len(rows)
-    cols = list(zip(*rows)) if n else [()] * 9
-    return LigamentArrays(
-        body_a=np.array(cols[0], dtype=np.int64), body_b=np.array(cols[1], dtype=np.int64),
-        point_a_m=np.ascontiguousarray(np.reshape(np.array(cols[2], dtype=np.float64), (n, 3))),
-        point_b_m=np.ascontiguousarray(np.reshape(np.array(cols[3], dtype=np.float64), (n, 3))),
-        stiffness_n_per_strain=np.array(cols[4], dtype=np.float64), slack_length_m=np.array(cols[5], dtype=np.float64),
-        half_toe_strain=np.array(cols[6], dtype=np.float64),
-        damping_n_s_per_strain=np.array(cols[7], dtype=np.float64), bundle=np.array(cols[8], dtype=np.int64))
-
-
-@njit(cache=True)
-def _blankevoort(k, e_l, e):
-    if e <= 0.0:
-        return 0.0, 0.0
-    if e <= 2.0 * e_l:
-        return 0.25 * k * e * e / e_l, k * e * e * e / (12.0 * e_l)
-    u_toe = k * 8.0 * e_l * e_l / 12.0
-    return k * (e - e_l), u_toe + k * (0.5 * (e * e - 4.0 * e_l * e_l) - e_l * (e - 2.0 * e_l))
-
-
-@njit(cache=True)
-def ligament_kernel(lig, R, p, v, w, force_out, moment_out, fibre_out):
-    """Add straight-line ligament wrenches; fill per-fibre results.
+def fibre_strain_energy_j(strain, stiffness_n_per_strain, transition_strain, slack_length_m) -> np.ndarray:
+    """Elastic energy of Blankevoort 1991 fibres, ``l0 * integral of f d(strain)``.
 
     Parameters
     ----------
-    lig : LigamentArrays
-    R : (n_bodies, 3, 3); p, v, w : (n_bodies, 3) float64 (see core/bodies.py)
-    force_out, moment_out : (n_bodies, 3) float64, N / N m about body origins, added to
-    fibre_out : (n_fibres, 4) float64, out: length m, strain, force N, strain energy J
+    strain, stiffness_n_per_strain, transition_strain, slack_length_m : (n,) float64
+
+    Returns
+    -------
+    (n,) float64, J
     """
-    for i in range(lig.body_a.shape[0]):
-        a = lig.body_a[i]
-        b = lig.body_b[i]
-        ra = R[a] @ lig.point_a_m[i]
-        rb = R[b] @ lig.point_b_m[i]
-        xa = p[a] + ra
-        xb = p[b] + rb
-        d = xb - xa
-        length = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        l0 = lig.slack_length_m[i]
-        e = (length - l0) / l0
-        f, u = _blankevoort(lig.stiffness_n_per_strain[i], lig.half_toe_strain[i], e)
-        n = d / max(length, 1e-12)
-        if f > 0.0:
-            va = v[a] + np.cross(w[a], ra)
-            vb = v[b] + np.cross(w[b], rb)
-            edot = np.dot(vb - va, n) / l0
-            f = max(f + lig.damping_n_s_per_strain[i] * edot, 0.0)
-            fa = f * n
-            force_out[a] += fa
-            moment_out[a] += np.cross(ra, fa)
-            force_out[b] -= fa
-            moment_out[b] -= np.cross(rb, fa)
-        fibre_out[i, 0] = length
-        fibre_out[i, 1] = e
-        fibre_out[i, 2] = f
-        fibre_out[i, 3] = u
+    e = np.asarray(strain, dtype=np.float64)
+    k = np.asarray(stiffness_n_per_strain, dtype=np.float64)
+    et = np.asarray(transition_strain, dtype=np.float64)
+    l0 = np.asarray(slack_length_m, dtype=np.float64)
+    ep = np.maximum(e, 0.0)
+    toe = k * np.minimum(ep, et) ** 3 / (6.0 * et)
+    lin = np.where(ep > et, k * (0.5 * (ep ** 2 - et ** 2) - 0.5 * et * (ep - et)), 0.0)
+    return l0 * (toe + lin)
 
 
-def ligament_kernel_reference(lig: LigamentArrays, R, p, v, w):
-    """Plain-NumPy reference of :func:`ligament_kernel` (vectorized over fibres)."""
-    ra = np.einsum("nij,nj->ni", R[lig.body_a], lig.point_a_m)
-    rb = np.einsum("nij,nj->ni", R[lig.body_b], lig.point_b_m)
-    d = p[lig.body_b] + rb - p[lig.body_a] - ra
-    length = np.linalg.norm(d, axis=1)
-    e = (length - lig.slack_length_m) / lig.slack_length_m
-    k, el = lig.stiffness_n_per_strain, lig.half_toe_strain
-    f = np.where(e <= 0, 0.0, np.where(e <= 2 * el, 0.25 * k * e ** 2 / el, k * (e - el)))
-    n = d / length[:, None]
-    va = v[lig.body_a] + np.cross(w[lig.body_a], ra)
-    vb = v[lig.body_b] + np.cross(w[lig.body_b], rb)
-    edot = np.einsum("ni,ni->n", vb - va, n) / lig.slack_length_m
-    f = np.where(f > 0, np.maximum(f + lig.damping_n_s_per_strain * edot, 0.0), 0.0)
-    F = np.zeros((B.N_BODIES, 3))
-    M = np.zeros((B.N_BODIES, 3))
-    np.add.at(F, lig.body_a, f[:, None] * n)
-    np.add.at(M, lig.body_a, np.cross(ra, f[:, None] * n))
-    np.add.at(F, lig.body_b, -f[:, None] * n)
-    np.add.at(M, lig.body_b, -np.cross(rb, f[:, None] * n))
-    return F, M, length, e, f
+# ---------------------------------------------------------------- contact active set
+
+@njit(cache=True)
+def _pair_map(R, p, m, s, A, t):
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = R[m, 0, i] * R[s, 0, j] + R[m, 1, i] * R[s, 1, j] + R[m, 2, i] * R[s, 2, j]
+    d0 = p[s, 0] - p[m, 0]
+    d1 = p[s, 1] - p[m, 1]
+    d2 = p[s, 2] - p[m, 2]
+    for i in range(3):
+        t[i] = R[m, 0, i] * d0 + R[m, 1, i] * d1 + R[m, 2, i] * d2
+
+
+@njit(cache=True)
+def _contact_moved(cargs, cref, R, p, margin_m):
+    """True when some slave point may have moved by more than the active-set margin allows.
+
+    ``cref`` (n_pairs, 12): slave-to-master map (A row major, t) at the last
+    selection (NaN: none yet). A slave point x (|x| <= |c| + r, the pair's
+    sample sphere) moves in the master frame by at most
+    ``||dA||_F (|c| + r) + |dt|``; the trilinear field is sqrt(3)-Lipschitz,
+    so a sample left out (trilinear phi > margin at selection) stays above
+    the kernel's screen while ``sqrt(3) * that bound < margin - screen``.
+    """
+    pair_int = cargs[3]
+    pair_real = cargs[4]
+    grid_real = cargs[2]
+    A = np.empty((3, 3))
+    t = np.empty(3)
+    for k in range(pair_int.shape[0]):
+        if not (cref[k, 0] == cref[k, 0]):
+            return True
+        _pair_map(R, p, pair_int[k, 0], pair_int[k, 1], A, t)
+        da = 0.0
+        for i in range(3):
+            for j in range(3):
+                da += (A[i, j] - cref[k, 3 * i + j]) ** 2
+        dt2 = (t[0] - cref[k, 9]) ** 2 + (t[1] - cref[k, 10]) ** 2 + (t[2] - cref[k, 11]) ** 2
+        reach = math.sqrt(pair_real[k, 3] ** 2 + pair_real[k, 4] ** 2 + pair_real[k, 5] ** 2) + pair_real[k, 6]
+        bound = math.sqrt(da) * reach + math.sqrt(dt2)
+        if math.sqrt(3.0) * bound >= margin_m - grid_real[pair_int[k, 2], 5]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _contact_select(cargs, cact, cref, R, p, margin_m):
+    """Fill the active-set kernel arrays ``cact`` with the samples whose trilinear phi <= margin.
+
+    Clusters and patches keep their original bounding spheres (they still
+    bound the subset) and the samples their original order, so
+    ``contact_kernel(*cact, ...)`` returns exactly what ``contact_kernel(*cargs, ...)``
+    returns while :func:`_contact_moved` is False.
+    """
+    grid_values = cargs[0]
+    grid_int = cargs[1]
+    grid_real = cargs[2]
+    pair_int = cargs[3]
+    cluster_real = cargs[5]
+    cluster_patch_start = cargs[6]
+    patch_real = cargs[7]
+    patch_sample_start = cargs[8]
+    sample_real = cargs[9]
+    a_pair_int = cact[3]
+    a_cluster_real = cact[5]
+    a_cps = cact[6]
+    a_patch_real = cact[7]
+    a_pss = cact[8]
+    a_sample_real = cact[9]
+    A = np.empty((3, 3))
+    t = np.empty(3)
+    n_cl = 0
+    n_pa = 0
+    n_sa = 0
+    a_cps[0] = 0
+    a_pss[0] = 0
+    sq3 = math.sqrt(3.0)
+    for k in range(pair_int.shape[0]):
+        m = pair_int[k, 0]
+        s = pair_int[k, 1]
+        g = pair_int[k, 2]
+        _pair_map(R, p, m, s, A, t)
+        for i in range(3):
+            for j in range(3):
+                cref[k, 3 * i + j] = A[i, j]
+            cref[k, 9 + i] = t[i]
+        off = grid_int[g, 0]
+        nx = grid_int[g, 1]
+        ny = grid_int[g, 2]
+        nz = grid_int[g, 3]
+        inv_h = grid_real[g, 4]
+        ox = grid_real[g, 0]
+        oy = grid_real[g, 1]
+        oz = grid_real[g, 2]
+        a_pair_int[k, 4] = n_cl
+        for cl in range(pair_int[k, 4], pair_int[k, 5]):
+            bx, by, bz = cluster_real[cl, 0], cluster_real[cl, 1], cluster_real[cl, 2]
+            phi_c = ct._trilinear_index(
+                grid_values, off, nx, ny, nz,
+                ((A[0, 0] * bx + A[0, 1] * by + A[0, 2] * bz + t[0]) - ox) * inv_h,
+                ((A[1, 0] * bx + A[1, 1] * by + A[1, 2] * bz + t[1]) - oy) * inv_h,
+                ((A[2, 0] * bx + A[2, 1] * by + A[2, 2] * bz + t[2]) - oz) * inv_h)
+            if phi_c - sq3 * cluster_real[cl, 3] > margin_m:
+                continue
+            patches_before = n_pa
+            for q in range(cluster_patch_start[cl], cluster_patch_start[cl + 1]):
+                bx, by, bz = patch_real[q, 0], patch_real[q, 1], patch_real[q, 2]
+                phi_q = ct._trilinear_index(
+                    grid_values, off, nx, ny, nz,
+                    ((A[0, 0] * bx + A[0, 1] * by + A[0, 2] * bz + t[0]) - ox) * inv_h,
+                    ((A[1, 0] * bx + A[1, 1] * by + A[1, 2] * bz + t[1]) - oy) * inv_h,
+                    ((A[2, 0] * bx + A[2, 1] * by + A[2, 2] * bz + t[2]) - oz) * inv_h)
+                if phi_q - sq3 * patch_real[q, 3] > margin_m:
+                    continue
+                samples_before = n_sa
+                for n in range(patch_sample_start[q], patch_sample_start[q + 1]):
+                    sx, sy, sz = sample_real[n, 0], sample_real[n, 1], sample_real[n, 2]
+                    phi = ct._trilinear_index(
+                        grid_values, off, nx, ny, nz,
+                        ((A[0, 0] * sx + A[0, 1] * sy + A[0, 2] * sz + t[0]) - ox) * inv_h,
+                        ((A[1, 0] * sx + A[1, 1] * sy + A[1, 2] * sz + t[1]) - oy) * inv_h,
+                        ((A[2, 0] * sx + A[2, 1] * sy + A[2, 2] * sz + t[2]) - oz) * inv_h)
+                    if phi > margin_m:
+                        continue
+                    for c in range(sample_real.shape[1]):
+                        a_sample_real[n_sa, c] = sample_real[n, c]
+                    n_sa += 1
+                if n_sa > samples_before:
+                    for c in range(patch_real.shape[1]):
+                        a_patch_real[n_pa, c] = patch_real[q, c]
+                    n_pa += 1
+                    a_pss[n_pa] = n_sa
+            if n_pa > patches_before:
+                for c in range(cluster_real.shape[1]):
+                    a_cluster_real[n_cl, c] = cluster_real[cl, c]
+                n_cl += 1
+                a_cps[n_cl] = n_pa
+        a_pair_int[k, 5] = n_cl
+    return n_sa
 
 
 # ---------------------------------------------------------------- the step kernel
@@ -203,199 +260,726 @@ class StepParams(NamedTuple):
 
     dt_s: np.ndarray              # (1,)
     mode: np.ndarray              # (7,) int64
-    added_mass: np.ndarray        # (13,) rig 7, patella translation 3 (kg), rotation 3 (kg m^2, body axes)
+    added_mass: np.ndarray        # (13,) rig 7, patella translation 3 (kg), rotation 3 (kg m^2)
     body_force_n: np.ndarray      # (n_bodies, 3) external, world
     body_moment_nm: np.ndarray    # (n_bodies, 3) external, world, about body origins
-    hold: np.ndarray              # (5,): enabled, target flexion rad, stiffness N m/rad, damping N m s/rad, unused
+    hold: np.ndarray              # (5,): enabled, target flexion rad, stiffness N m/rad, damping N m s/rad, limit N m
     hold_axis_femur: np.ndarray   # (3,) unit flexion axis in femur body coordinates
     relax: np.ndarray             # (2,): kinetic damping on (1) / off (0), viscous rate 1/s
+    node_mass_kg: np.ndarray      # (n_nodes,)
+    wrap_every: np.ndarray        # (1,) int64, increments between wrapped-path refreshes
+    contact_margin_m: np.ndarray  # (1,) active-set margin m (0: every sample every increment)
+    mass_scaling: np.ndarray      # (8,): selective on, contact area factor, area floor m^2, membrane segments,
+    #                               safety, increments between updates, near-contact distance m, floor radius m
+
+
+class _Work(NamedTuple):
+    """Preallocated arrays of one kernel call."""
+
+    LR: np.ndarray
+    Lp: np.ndarray
+    Lw: np.ndarray
+    Lv: np.ndarray
+    Lalb: np.ndarray
+    Lab: np.ndarray
+    Lax: np.ndarray
+    Lorg: np.ndarray
+    R: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    Fc: np.ndarray
+    Mc: np.ndarray
+    Fl: np.ndarray
+    Ml: np.ndarray
+    Fh: np.ndarray
+    Mh: np.ndarray
+    node_f: np.ndarray
+    stats: np.ndarray
+    fl: np.ndarray
+    fs: np.ndarray
+    ff: np.ndarray
+    bl: np.ndarray
+    bs: np.ndarray
+    bf: np.ndarray
+    Mm: np.ndarray
+    h: np.ndarray
+    Qa: np.ndarray
+    Qloss: np.ndarray
+    Qc: np.ndarray
+    Ql: np.ndarray
+    Qe: np.ndarray
+    Qh: np.ndarray
+    load: np.ndarray
+    # patella group forces (about the COM): contact, ligament, external
+    pat: np.ndarray               # (6, 3): Fc, Mc, Fl, Ml, Fe, Me
 
 
 @njit(cache=True)
-def _evaluate(rig, cargs, lig, prm, q, qd, pc, pq, pv, pw, act, R, p, v, w, F, Mo, stats, fibres, Q, Mm, h, load):
-    """All forces at the current state; fills the generalized system."""
-    rg.rig_body_states(rig, q, qd, R, p, v, w)
+def _workspace(n_pairs, n_fibres, n_bundles, n_nodes):
+    nb = B.N_BODIES
+    return _Work(np.zeros((7, 3, 3)), np.zeros((7, 3)), np.zeros((7, 3)), np.zeros((7, 3)), np.zeros((7, 3)),
+                 np.zeros((7, 3)), np.zeros((7, 3)), np.zeros((7, 3)),
+                 np.zeros((nb, 3, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)),
+                 np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3)),
+                 np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((n_nodes, 3)), np.zeros((n_pairs, ct.N_STATS)),
+                 np.zeros(n_fibres), np.zeros(n_fibres), np.zeros(n_fibres),
+                 np.zeros(n_bundles), np.zeros(n_bundles), np.zeros(n_bundles),
+                 np.zeros((7, 7)), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7),
+                 np.zeros(7), np.zeros(7), np.zeros((6, 3)))
+
+
+@njit(cache=True)
+def _zero(a):
+    a[...] = 0.0
+
+
+@njit(cache=True)
+def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx, nv, wc_pts, wc_body, wc_n, wc_arc,
+              refresh, ws):
+    """All forces at the current state (velocities as given); fills ``ws``. Returns the hold moment."""
+    rg.rig_links(rig, q, qd, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.Lalb, ws.Lab, ws.Lax, ws.Lorg)
+    rg.rig_body_states_from_links(rig, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.R, ws.p, ws.v, ws.w)
+    R = ws.R
+    p = ws.p
     Rp = quat_to_matrix(pq)
     R[PATELLA] = Rp
-    p[PATELLA] = pc - Rp @ rig.patella_com_m
-    w[PATELLA] = pw
-    v[PATELLA] = pv + np.cross(pw, p[PATELLA] - pc)
-    F[:, :] = 0.0
-    Mo[:, :] = 0.0
-    ct.contact_kernel(*cargs, R, p, v, w, F, Mo, stats)
-    Fc = F.copy()
-    Mc = Mo.copy()
-    ligament_kernel(lig, R, p, v, w, F, Mo, fibres)
-    F += prm.body_force_n
-    Mo += prm.body_moment_nm
+    c = rig.patella_com_m
+    for i in range(3):
+        p[PATELLA, i] = pc[i] - (Rp[i, 0] * c[0] + Rp[i, 1] * c[1] + Rp[i, 2] * c[2])
+    r0 = p[PATELLA, 0] - pc[0]
+    r1 = p[PATELLA, 1] - pc[1]
+    r2 = p[PATELLA, 2] - pc[2]
+    ws.w[PATELLA] = pw
+    ws.v[PATELLA, 0] = pv[0] + pw[1] * r2 - pw[2] * r1
+    ws.v[PATELLA, 1] = pv[1] + pw[2] * r0 - pw[0] * r2
+    ws.v[PATELLA, 2] = pv[2] + pw[0] * r1 - pw[1] * r0
+    _zero(ws.Fc)
+    _zero(ws.Mc)
+    _zero(ws.Fl)
+    _zero(ws.Ml)
+    _zero(ws.Fh)
+    _zero(ws.Mh)
+    _zero(ws.node_f)
+    margin = prm.contact_margin_m[0]
+    if margin > 0.0:
+        if _contact_moved(cargs, cref, R, p, margin):
+            _contact_select(cargs, cact, cref, R, p, margin)
+        ct.contact_kernel(*cact, R, p, ws.v, ws.w, ws.Fc, ws.Mc, ws.stats)
+    else:
+        ct.contact_kernel(*cargs, R, p, ws.v, ws.w, ws.Fc, ws.Mc, ws.stats)
+    lg.ligament_kernel_frozen(*largs, R, p, ws.v, ws.w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
+                              ws.bl, ws.bs, ws.bf, wc_pts, wc_body, wc_n, wc_arc, refresh)
     hold_m = 0.0
     if prm.hold[0] > 0.5:
-        e1 = R[FEMUR] @ prm.hold_axis_femur
-        Rft = R[FEMUR].T @ R[TIBIA]
         a = prm.hold_axis_femur
+        e1 = R[FEMUR] @ a
+        Rft = R[FEMUR].T @ R[TIBIA]
         # flexion about the hold axis: rotation of the tibia's x axis in the femur plane normal to a
-        xt = Rft[:, 0]
+        xt = Rft[:, 0].copy()
         ref = np.array([1.0, 0.0, 0.0])
         ref = ref - np.dot(ref, a) * a
         ref /= np.sqrt(np.dot(ref, ref))
         xt = xt - np.dot(xt, a) * a
         ang = np.arctan2(np.dot(np.cross(ref, xt), a), np.dot(ref, xt))
-        rate = np.dot(w[TIBIA] - w[FEMUR], e1)
+        rate = np.dot(ws.w[TIBIA] - ws.w[FEMUR], e1)
         hold_m = -prm.hold[2] * (ang - prm.hold[1]) - prm.hold[3] * rate
-        Mo[TIBIA] += hold_m * e1
-        Mo[FEMUR] -= hold_m * e1
-    Q[:] = 0.0
-    rg.actuator_generalized_forces(rig, prm.mode, q, qd, act, Q, load)
-    rg.rig_project_wrench(rig, q, F, Mo, p, Q)
-    rg.rig_dynamics(rig, q, qd, Mm, h)
-    for j in range(7):
-        Mm[j, j] += prm.added_mass[j]
-    return Fc, Mc, hold_m
+        lim = prm.hold[4]
+        if hold_m > lim:
+            hold_m = lim
+        elif hold_m < -lim:
+            hold_m = -lim
+        for i in range(3):
+            ws.Mh[TIBIA, i] += hold_m * e1[i]
+            ws.Mh[FEMUR, i] -= hold_m * e1[i]
+    # generalized forces per group
+    _zero(ws.Qc)
+    _zero(ws.Ql)
+    _zero(ws.Qe)
+    _zero(ws.Qh)
+    rg.rig_project_wrench_from_links(rig, ws.Lax, ws.Lorg, ws.Fc, ws.Mc, p, ws.Qc)
+    rg.rig_project_wrench_from_links(rig, ws.Lax, ws.Lorg, ws.Fl, ws.Ml, p, ws.Ql)
+    rg.rig_project_wrench_from_links(rig, ws.Lax, ws.Lorg, prm.body_force_n, prm.body_moment_nm, p, ws.Qe)
+    rg.rig_project_wrench_from_links(rig, ws.Lax, ws.Lorg, ws.Fh, ws.Mh, p, ws.Qh)
+    rg.actuator_split_forces(rig, prm.mode, q, qd, act, ws.Qa, ws.Qloss, ws.load)
+    rg.rig_dynamics_from_links(rig, q, qd, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.Lalb, ws.Lab, ws.Lax, ws.Lorg,
+                               ws.Mm, ws.h)
+    # patella group wrenches about its COM
+    pat = ws.pat
+    for i in range(3):
+        pat[0, i] = ws.Fc[PATELLA, i]
+        pat[2, i] = ws.Fl[PATELLA, i]
+        pat[4, i] = prm.body_force_n[PATELLA, i]
+    for g in range(3):
+        Fg = pat[2 * g]
+        Mo = ws.Mc[PATELLA] if g == 0 else (ws.Ml[PATELLA] if g == 1 else prm.body_moment_nm[PATELLA])
+        pat[2 * g + 1, 0] = Mo[0] + r1 * Fg[2] - r2 * Fg[1]
+        pat[2 * g + 1, 1] = Mo[1] + r2 * Fg[0] - r0 * Fg[2]
+        pat[2 * g + 1, 2] = Mo[2] + r0 * Fg[1] - r1 * Fg[0]
+    return hold_m
 
 
 @njit(cache=True)
-def _advance(rig, cargs, lig, prm, cmd, n_steps, q, qd, pc, pq, pv, pw, act, clock, work, record_every,
-             rec_t, rec_q, rec_pc, rec_pq, rec_load, residual):
-    """Advance ``n_steps`` explicit steps; optional kinetic damping; record every k steps.
+def _group_power(ws, qd, pv, pw, nv, out):
+    """Power (W) of each work group at the given rates; ``out`` (N_WORK,) overwritten (relax slot 0)."""
+    pc_ = 0.0
+    pl = 0.0
+    pa = 0.0
+    ploss = 0.0
+    pe = 0.0
+    ph = 0.0
+    for j in range(7):
+        pc_ += ws.Qc[j] * qd[j]
+        pl += ws.Ql[j] * qd[j]
+        pa += ws.Qa[j] * qd[j]
+        ploss += ws.Qloss[j] * qd[j]
+        pe += ws.Qe[j] * qd[j]
+        ph += ws.Qh[j] * qd[j]
+    pat = ws.pat
+    for i in range(3):
+        pc_ += pat[0, i] * pv[i] + pat[1, i] * pw[i]
+        pl += pat[2, i] * pv[i] + pat[3, i] * pw[i]
+        pe += pat[4, i] * pv[i] + pat[5, i] * pw[i]
+    for n in range(nv.shape[0]):
+        for i in range(3):
+            pl += ws.node_f[n, i] * nv[n, i]
+    out[W_LIGAMENT] = pl
+    out[W_CONTACT] = pc_
+    out[W_ACTUATOR] = pa
+    out[W_LOSSES] = ploss
+    out[W_EXTERNAL] = pe
+    out[W_HOLD] = ph
+    out[W_RELAX] = 0.0
+    out[W_MASS] = 0.0
 
-    ``cmd`` is (n_steps, 7) or (1, 7). ``clock`` (3,): time s, dt_old s, last
-    kinetic energy J. ``work`` (N_WORK,) accumulates J. ``residual`` (3,) out:
-    max force imbalance N, max moment imbalance N m, kinetic energy J at the end.
-    Returns the number of records written.
+
+@njit(cache=True)
+def _solve_spd(A, b, n):
+    """Solve the leading n x n block of an SPD system by Cholesky, in place (b becomes x)."""
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        d = math.sqrt(s) if s > 0.0 else 1e-300
+        A[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * b[k]
+        b[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * b[k]
+        b[i] = s / A[i, i]
+
+
+@njit(cache=True)
+def _rotate_inertia(R, Ib, out):
+    """``out = R Ib R^T`` (3, 3)."""
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for a in range(3):
+                for b in range(3):
+                    acc += R[i, a] * Ib[a, b] * R[j, b]
+            out[i, j] = acc
+
+
+@njit(cache=True)
+def _solve3(A, b, x):
+    """Solve a 3 x 3 system by Cramer's rule into ``x``."""
+    c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
+    c01 = A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]
+    c02 = A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]
+    det = A[0, 0] * c00 + A[0, 1] * c01 + A[0, 2] * c02
+    inv = 1.0 / det
+    x0 = (b[0] * c00 + b[1] * (A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]) + b[2] * (A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1])) * inv
+    x1 = (b[0] * c01 + b[1] * (A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]) + b[2] * (A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2])) * inv
+    x2 = (b[0] * c02 + b[1] * (A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]) + b[2] * (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])) * inv
+    x[0] = x0
+    x[1] = x1
+    x[2] = x2
+
+
+@njit(cache=True)
+def _point_jacobians(rig, Lax, Lorg, body, x, pc, Jt, Jr):
+    """Linear (3, 13) and angular (3, 13) velocity Jacobians of a point x fixed to a body.
+
+    Generalized velocity ``u = (qd (7), patella COM velocity (3), patella angular velocity (3))``.
     """
-    nb = B.N_BODIES
-    R = np.zeros((nb, 3, 3))
-    p = np.zeros((nb, 3))
-    v = np.zeros((nb, 3))
-    w = np.zeros((nb, 3))
-    F = np.zeros((nb, 3))
-    Mo = np.zeros((nb, 3))
-    stats = np.zeros((cargs[6].shape[0], ct.N_STATS))
-    fibres = np.zeros((lig.body_a.shape[0], 4))
-    Q = np.zeros(7)
-    Mm = np.zeros((7, 7))
-    h = np.zeros(7)
-    load = np.zeros(7)
+    for i in range(3):
+        for j in range(13):
+            Jt[i, j] = 0.0
+            Jr[i, j] = 0.0
+    if body == PATELLA:
+        r0 = x[0] - pc[0]
+        r1 = x[1] - pc[1]
+        r2 = x[2] - pc[2]
+        for i in range(3):
+            Jt[i, 7 + i] = 1.0
+            Jr[i, 10 + i] = 1.0
+        # v = v_c + w x r  =>  d v / d w = -[r]x
+        Jt[0, 11] = r2
+        Jt[0, 12] = -r1
+        Jt[1, 10] = -r2
+        Jt[1, 12] = r0
+        Jt[2, 10] = r1
+        Jt[2, 11] = -r0
+        return
+    k = rig.body_link[body]
+    for j in range(7):
+        if not rig.ancestor[k, j]:
+            continue
+        if rig.jtype[j] == 0:
+            d0 = x[0] - Lorg[j, 0]
+            d1 = x[1] - Lorg[j, 1]
+            d2 = x[2] - Lorg[j, 2]
+            Jt[0, j] = Lax[j, 1] * d2 - Lax[j, 2] * d1
+            Jt[1, j] = Lax[j, 2] * d0 - Lax[j, 0] * d2
+            Jt[2, j] = Lax[j, 0] * d1 - Lax[j, 1] * d0
+            for i in range(3):
+                Jr[i, j] = Lax[j, i]
+        else:
+            for i in range(3):
+                Jt[i, j] = Lax[j, i]
+
+
+@njit(cache=True)
+def _add_outer(M, c, J, n_rows):
+    """``M += c J[:n_rows]^T J[:n_rows]`` for J (>= n_rows, 13)."""
+    for a in range(13):
+        for b in range(13):
+            acc = 0.0
+            for i in range(n_rows):
+                acc += J[i, a] * J[i, b]
+            M[a, b] += c * acc
+
+
+@njit(cache=True)
+def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
+    """Stiffness-proportional (selective) added mass ``madd`` (13, 13) at the current state.
+
+    ``madd = K_est / omega_a^2 + C_est dt / (2 safety)`` with ``omega_a = 2 safety / dt``:
+    for any vector u, ``u^T K_est u / u^T (M + madd) u < omega_a^2``, so the
+    elements in ``K_est`` cannot limit the increment, and motions that do not
+    strain them -- rolling and gross flexion of the leg -- get no added
+    inertia. ``K_est``: each contact pair as an isotropic translational spring
+    ``dp/dd * A`` at its centre of pressure plus a rocking spring
+    ``dp/dd * A^2 / (4 pi)`` (a disc of area A), with A = ``area_factor`` times
+    the current contact area, at least ``area_floor``; spring ligament fibres
+    ``k / l0`` along their chord (membrane border segments ``n_segments k / l0``);
+    end stops, position servos and the flexion hold. ``C_est``: regularized
+    contact friction ``mu N / v_s`` (isotropic), joint damping and friction
+    regularization, servo and stop damping.
+    """
+    ms = prm.mass_scaling
+    dt = prm.dt_s[0]
+    safety = ms[4]
+    wa2 = (2.0 * safety / dt) ** 2
+    cfac = dt / (2.0 * safety)
+    area_factor = ms[1]
+    area_floor = ms[2]
+    n_seg = ms[3]
+    near = ms[6]
+    for a in range(13):
+        for b in range(13):
+            madd[a, b] = 0.0
+    Jt = np.empty((3, 13))
+    Jr = np.empty((3, 13))
+    Jt2 = np.empty((3, 13))
+    Jr2 = np.empty((3, 13))
+    x = np.empty(3)
+    R = ws.R
+    p = ws.p
+    pair_int = cargs[3]
+    pair_real = cargs[4]
+    settings = cargs[10]
+    v_scale = settings[0]
+    cap = settings[1]
+    grid_values = cargs[0]
+    grid_int = cargs[1]
+    grid_real = cargs[2]
+    a_cluster_patch_start = cact[6]
+    a_patch_sample_start = cact[8]
+    a_sample_real = cact[9]
+    a_pair_int = cact[3]
+    A = np.empty((3, 3))
+    t = np.empty(3)
+    C2 = np.empty((3, 3))
+    S2 = np.empty((3, 3))
+    c = np.empty(3)
+    for k in range(pair_int.shape[0]):
+        m = pair_int[k, 0]
+        sl = pair_int[k, 1]
+        g = pair_int[k, 2]
+        # slave samples at or near contact (trilinear phi <= threshold), from the active set
+        _pair_map(R, p, m, sl, A, t)
+        off = grid_int[g, 0]
+        nx_ = grid_int[g, 1]
+        ny_ = grid_int[g, 2]
+        nz_ = grid_int[g, 3]
+        ox = grid_real[g, 0]
+        oy = grid_real[g, 1]
+        oz = grid_real[g, 2]
+        inv_h = grid_real[g, 4]
+        s0 = 0.0
+        for i in range(3):
+            c[i] = 0.0
+            for j in range(3):
+                C2[i, j] = 0.0
+        for cl in range(a_pair_int[k, 4], a_pair_int[k, 5]):
+            for qq in range(a_cluster_patch_start[cl], a_cluster_patch_start[cl + 1]):
+                for n in range(a_patch_sample_start[qq], a_patch_sample_start[qq + 1]):
+                    sx = a_sample_real[n, 0]
+                    sy = a_sample_real[n, 1]
+                    sz = a_sample_real[n, 2]
+                    phi = ct._trilinear_index(
+                        grid_values, off, nx_, ny_, nz_,
+                        ((A[0, 0] * sx + A[0, 1] * sy + A[0, 2] * sz + t[0]) - ox) * inv_h,
+                        ((A[1, 0] * sx + A[1, 1] * sy + A[1, 2] * sz + t[1]) - oy) * inv_h,
+                        ((A[2, 0] * sx + A[2, 1] * sy + A[2, 2] * sz + t[2]) - oz) * inv_h)
+                    if phi > near:
+                        continue
+                    ar = a_sample_real[n, 6]
+                    for i in range(3):
+                        x[i] = p[sl, i] + R[sl, i, 0] * sx + R[sl, i, 1] * sy + R[sl, i, 2] * sz
+                    s0 += ar
+                    for i in range(3):
+                        c[i] += ar * x[i]
+                        for j in range(3):
+                            C2[i, j] += ar * x[i] * x[j]
+        if s0 > 0.0:
+            for i in range(3):
+                c[i] /= s0
+            for i in range(3):
+                for j in range(3):
+                    C2[i, j] -= s0 * c[i] * c[j]
+            for i in range(3):
+                x[i] = c[i]
+        else:
+            for i in range(3):
+                x[i] = p[sl, i] + R[sl, i, 0] * pair_real[k, 3] + R[sl, i, 1] * pair_real[k, 4] \
+                    + R[sl, i, 2] * pair_real[k, 5]
+                for j in range(3):
+                    C2[i, j] = 0.0
+        area = max(area_factor * s0, area_floor)
+        # a contact that closes between updates: the floor area as a disc of radius floor_radius
+        rot_floor = area_floor * ms[7] * ms[7] / 2.0
+        slope = pair_real[k, 0] / pair_real[k, 1]
+        if pair_int[k, 3] == 1:
+            ratio = min(ws.stats[k, ct.STAT_MAX_PENETRATION] / pair_real[k, 1], cap)
+            slope = slope / (1.0 - ratio)
+        kn = slope * area
+        # isotropic spring cloud about its centroid: rotational stiffness slope (tr C2 I - C2)
+        tr = C2[0, 0] + C2[1, 1] + C2[2, 2]
+        for i in range(3):
+            for j in range(3):
+                S2[i, j] = slope * (area_factor * ((tr if i == j else 0.0) - C2[i, j])
+                                    + (rot_floor if i == j else 0.0)) / wa2
+        normal_force = ws.stats[k, ct.STAT_NORMAL_FORCE]
+        c_fr = pair_real[k, 2] * normal_force / v_scale
+        _point_jacobians(rig, ws.Lax, ws.Lorg, sl, x, pc, Jt, Jr)
+        _point_jacobians(rig, ws.Lax, ws.Lorg, m, x, pc, Jt2, Jr2)
+        for i in range(3):
+            for j in range(13):
+                Jt[i, j] -= Jt2[i, j]
+                Jr[i, j] -= Jr2[i, j]
+        _add_outer(madd, kn / wa2 + c_fr * cfac, Jt, 3)
+        # madd += Jr^T S2 Jr
+        for i in range(3):
+            for j in range(13):
+                Jr2[i, j] = S2[i, 0] * Jr[0, j] + S2[i, 1] * Jr[1, j] + S2[i, 2] * Jr[2, j]
+        for a_ in range(13):
+            for b_ in range(13):
+                madd[a_, b_] += Jr[0, a_] * Jr2[0, b_] + Jr[1, a_] * Jr2[1, b_] + Jr[2, a_] * Jr2[2, b_]
+    # ligament fibres along their chords
+    fibre_is_membrane = largs[12]
+    ob = largs[13]
+    om = largs[14]
+    ib = largs[15]
+    im = largs[16]
+    fk = largs[17]
+    fl0 = largs[20]
+    xa = np.empty(3)
+    xb = np.empty(3)
+    u = np.empty(3)
+    Je = np.empty((1, 13))
+    for f in range(ob.shape[0]):
+        a_ = ob[f]
+        b_ = ib[f]
+        for i in range(3):
+            xa[i] = p[a_, i] + R[a_, i, 0] * om[f, 0] + R[a_, i, 1] * om[f, 1] + R[a_, i, 2] * om[f, 2]
+            xb[i] = p[b_, i] + R[b_, i, 0] * im[f, 0] + R[b_, i, 1] * im[f, 1] + R[b_, i, 2] * im[f, 2]
+            u[i] = xb[i] - xa[i]
+        ln = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+        if ln < 1e-12:
+            continue
+        for i in range(3):
+            u[i] /= ln
+        _point_jacobians(rig, ws.Lax, ws.Lorg, a_, xa, pc, Jt, Jr)
+        _point_jacobians(rig, ws.Lax, ws.Lorg, b_, xb, pc, Jt2, Jr2)
+        if fibre_is_membrane[f]:
+            kf = fk[f] * n_seg / fl0[f]
+            for j in range(13):
+                Je[0, j] = u[0] * Jt[0, j] + u[1] * Jt[1, j] + u[2] * Jt[2, j]
+            _add_outer(madd, kf / wa2, Je, 1)
+            for j in range(13):
+                Je[0, j] = u[0] * Jt2[0, j] + u[1] * Jt2[1, j] + u[2] * Jt2[2, j]
+            _add_outer(madd, kf / wa2, Je, 1)
+        else:
+            kf = fk[f] / fl0[f]
+            for j in range(13):
+                Je[0, j] = (u[0] * (Jt2[0, j] - Jt[0, j]) + u[1] * (Jt2[1, j] - Jt[1, j])
+                            + u[2] * (Jt2[2, j] - Jt[2, j]))
+            _add_outer(madd, kf / wa2, Je, 1)
+    # rig coordinates: stops, servos, damping and friction regularization
+    for j in range(7):
+        kj = rig.stop_stiffness[j]
+        cj = rig.damping[j] + rig.stop_damping[j] + rig.friction[j] / rig.friction_velocity[j]
+        if prm.mode[j] == 2:
+            kj += rig.servo_stiffness[j]
+            cj += rig.servo_damping[j]
+        madd[j, j] += kj / wa2 + cj * cfac
+    # flexion hold: angular Jacobian of the tibia relative to the femur about e1
+    if prm.hold[0] > 0.5:
+        a = prm.hold_axis_femur
+        for i in range(3):
+            u[i] = R[FEMUR, i, 0] * a[0] + R[FEMUR, i, 1] * a[1] + R[FEMUR, i, 2] * a[2]
+        _point_jacobians(rig, ws.Lax, ws.Lorg, TIBIA, p[TIBIA], pc, Jt, Jr)
+        _point_jacobians(rig, ws.Lax, ws.Lorg, FEMUR, p[FEMUR], pc, Jt2, Jr2)
+        for j in range(13):
+            Je[0, j] = u[0] * (Jr[0, j] - Jr2[0, j]) + u[1] * (Jr[1, j] - Jr2[1, j]) + u[2] * (Jr[2, j] - Jr2[2, j])
+        _add_outer(madd, prm.hold[2] / wa2 + prm.hold[3] * cfac, Je, 1)
+
+
+@njit(cache=True)
+def _mass13(ws, prm, Iw, m_pat, madd, M13):
+    """Full (13, 13) mass matrix: rig + fixed added mass, patella, selective added mass."""
+    for a in range(13):
+        for b in range(13):
+            M13[a, b] = madd[a, b]
+    for a in range(7):
+        for b in range(7):
+            M13[a, b] += ws.Mm[a, b]
+        M13[a, a] += prm.added_mass[a]
+    for i in range(3):
+        M13[7 + i, 7 + i] += m_pat
+        for j in range(3):
+            M13[10 + i, 10 + j] += Iw[i, j]
+
+
+@njit(cache=True)
+def _quad_form(M13, u):
+    acc = 0.0
+    for a in range(13):
+        for b in range(13):
+            acc += u[a] * M13[a, b] * u[b]
+    return 0.5 * acc
+
+
+@njit(cache=True)
+def _advance(rig, cargs, cact, cref, largs, prm, cmd, n_steps, q, qd, pc, pq, pv, pw, act, nx, nv,
+             wc_pts, wc_body, wc_n, wc_arc, madd, clock, work, record_every,
+             rec_t, rec_q, rec_pc, rec_pq, rec_load, residual):
+    """Advance ``n_steps`` explicit increments; optional kinetic damping; record every k steps.
+
+    All rigid degrees of freedom -- the free rig coordinates and the patella's
+    six -- are solved together, ``M13 a = f`` (Cholesky), because the
+    selective added mass ``madd`` (13, 13, in/out: the last one, for the
+    mass-change bookkeeping) couples them; membrane nodes have their own
+    lumped masses. ``cmd`` is (n_steps, 7) or (1, 7). ``clock`` (4,): time s,
+    dt_old s, last kinetic energy J, increment counter. ``work`` (N_WORK,)
+    accumulates J. ``residual`` (3,) out (or shape (0,) to skip): max force
+    imbalance N (rig prismatic coordinates, patella, membrane nodes), max
+    moment imbalance N m, kinetic energy J at the end. Returns the number of
+    records written.
+    """
+    ws = _workspace(cargs[3].shape[0], largs[11].shape[0], largs[0].shape[0], nx.shape[0])
     dt = prm.dt_s[0]
     g = rig.gravity_m_per_s2
     m_phys = rig.patella_mass_kg[0]
     m_tot = m_phys + prm.added_mass[7]
-    mass_add_t = prm.added_mass[7]
-    free = np.zeros(7, dtype=np.bool_)
-    for j in range(7):
-        free[j] = prm.mode[j] != 3
+    node_mass = prm.node_mass_kg
+    n_nodes = nx.shape[0]
+    selective = prm.mass_scaling[0] > 0.5
+    idx = np.zeros(13, dtype=np.int64)
     nf = 0
     for j in range(7):
-        if free[j]:
+        if prm.mode[j] != 3:
+            idx[nf] = j
             nf += 1
-    idx = np.zeros(nf, dtype=np.int64)
-    c = 0
-    for j in range(7):
-        if free[j]:
-            idx[c] = j
-            c += 1
+    for j in range(7, 13):
+        idx[nf] = j
+        nf += 1
+    M13 = np.zeros((13, 13))
+    Mf = np.zeros((13, 13))
+    bf = np.zeros(13)
+    f13 = np.zeros(13)
+    a13 = np.zeros(13)
+    u13 = np.zeros(13)
+    madd_new = np.zeros((13, 13))
+    Ib = rig.patella_inertia_kg_m2.copy()
+    for k in range(3):
+        Ib[k, k] += prm.added_mass[10 + k]
+    p_old = np.zeros(N_WORK)
+    p_new = np.zeros(N_WORK)
+    Iw = np.zeros((3, 3))
+    Iww = np.zeros(3)
+    every = max(prm.wrap_every[0], 1)
+    mass_every = max(int(prm.mass_scaling[5]), 1)
+    for a in range(13):
+        for b in range(13):
+            madd_new[a, b] = madd[a, b]
     n_rec = 0
-    a_rig = np.zeros(7)
     for s in range(n_steps):
         cs = cmd[min(s, cmd.shape[0] - 1)]
         rg.actuator_update(rig, cs, act, dt)
-        Fc, Mc, hold_m = _evaluate(rig, cargs, lig, prm, q, qd, pc, pq, pv, pw, act, R, p, v, w, F, Mo,
-                                   stats, fibres, Q, Mm, h, load)
-        # rig accelerations on the free coordinates
-        rhs = Q - h
-        a_rig[:] = 0.0
-        if nf > 0:
-            Mf = np.empty((nf, nf))
-            bf = np.empty(nf)
-            for i in range(nf):
-                bf[i] = rhs[idx[i]]
-                for k in range(nf):
-                    Mf[i, k] = Mm[idx[i], idx[k]]
-            af = np.linalg.solve(Mf, bf)
-            for i in range(nf):
-                a_rig[idx[i]] = af[i]
-        # patella Newton-Euler about its COM
-        Rp = R[PATELLA]
-        Fp = F[PATELLA] + m_phys * g
-        Mcom = Mo[PATELLA] + np.cross(p[PATELLA] - pc, F[PATELLA])
-        Ib = rig.patella_inertia_kg_m2.copy()
-        for k in range(3):
-            Ib[k, k] += prm.added_mass[10 + k]
-        Iw = Rp @ Ib @ Rp.T
-        a_p = Fp / m_tot
-        al_p = np.linalg.solve(Iw, Mcom - np.cross(pw, Iw @ pw))
-        # power of the force groups at v_{n-1/2} (work by rectangle rule)
-        pw_contact = 0.0
-        pw_lig = 0.0
-        for b in range(nb):
-            fl = F[b] - Fc[b] - prm.body_force_n[b]
-            ml = Mo[b] - Mc[b] - prm.body_moment_nm[b]
-            pw_contact += np.dot(Fc[b], v[b]) + np.dot(Mc[b], w[b])
-            pw_lig += np.dot(fl, v[b]) + np.dot(ml, w[b])
-            work[W_EXTERNAL] += dt * (np.dot(prm.body_force_n[b], v[b]) + np.dot(prm.body_moment_nm[b], w[b]))
-        if prm.hold[0] > 0.5:
-            pw_lig -= hold_m * np.dot(w[TIBIA] - w[FEMUR], R[FEMUR] @ prm.hold_axis_femur)
-            work[W_HOLD] += dt * hold_m * np.dot(w[TIBIA] - w[FEMUR], R[FEMUR] @ prm.hold_axis_femur)
-        work[W_CONTACT] += dt * pw_contact
-        work[W_LIGAMENT] += dt * pw_lig
+        refresh = (int(clock[3]) % every) == 0
+        clock[3] += 1.0
+        _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx, nv, wc_pts, wc_body, wc_n, wc_arc,
+                  refresh, ws)
+        _rotate_inertia(ws.R[PATELLA], Ib, Iw)
         for j in range(7):
-            if free[j]:
-                work[W_ACTUATOR] += dt * load[j] * qd[j]
+            u13[j] = qd[j]
+        for i in range(3):
+            u13[7 + i] = pv[i]
+            u13[10 + i] = pw[i]
+        if selective:
+            if (int(clock[3]) - 1) % mass_every == 0 or madd[0, 0] == 0.0:
+                _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd_new)
+            # kinetic energy added by changing the added mass at fixed rates (bookkeeping)
+            dke = 0.0
+            for a in range(13):
+                for b in range(13):
+                    dke += u13[a] * (madd_new[a, b] - madd[a, b]) * u13[b]
+                    madd[a, b] = madd_new[a, b]
+            work[W_MASS] += 0.5 * dke
+        _mass13(ws, prm, Iw, m_tot, madd, M13)
+        # generalized forces
+        for j in range(7):
+            f13[j] = ws.Qa[j] + ws.Qloss[j] + ws.Qc[j] + ws.Ql[j] + ws.Qe[j] + ws.Qh[j] - ws.h[j]
+        for i in range(3):
+            f13[7 + i] = ws.pat[0, i] + ws.pat[2, i] + ws.pat[4, i] + m_phys * g[i]
+            Iww[i] = Iw[i, 0] * pw[0] + Iw[i, 1] * pw[1] + Iw[i, 2] * pw[2]
+        f13[10] = ws.pat[1, 0] + ws.pat[3, 0] + ws.pat[5, 0] - (pw[1] * Iww[2] - pw[2] * Iww[1])
+        f13[11] = ws.pat[1, 1] + ws.pat[3, 1] + ws.pat[5, 1] - (pw[2] * Iww[0] - pw[0] * Iww[2])
+        f13[12] = ws.pat[1, 2] + ws.pat[3, 2] + ws.pat[5, 2] - (pw[0] * Iww[1] - pw[1] * Iww[0])
+        for i in range(nf):
+            bf[i] = f13[idx[i]]
+            for k in range(nf):
+                Mf[i, k] = M13[idx[i], idx[k]]
+        _solve_spd(Mf, bf, nf)
+        for j in range(13):
+            a13[j] = 0.0
+        for i in range(nf):
+            a13[idx[i]] = bf[i]
         # viscous relaxation damping (mass proportional)
         rate = prm.relax[1]
         if rate > 0.0:
-            for j in range(7):
-                a_rig[j] -= rate * qd[j]
-            a_p -= rate * pv
-            al_p -= rate * pw
-        # central difference
-        itg.cd_velocity_update(qd, a_rig, clock[1], dt)
-        itg.cd_velocity_update(pv, a_p, clock[1], dt)
-        itg.cd_velocity_update(pw, al_p, clock[1], dt)
+            for j in range(13):
+                a13[j] -= rate * u13[j]
+        # second-order work: W += F_n . h (v_old + v_new) / 2, h = (dt_old + dt) / 2
+        hstep = 0.5 * (clock[1] + dt)
+        _group_power(ws, qd, pv, pw, nv, p_old)
+        ke_old = 0.0
+        if rate > 0.0:
+            ke_old = _quad_form(M13, u13) + _kinetic_nodes(node_mass, nv)
+        # central difference (cd_velocity_update on the stacked rates)
+        itg.cd_velocity_update(u13, a13, clock[1], dt)
         for j in range(7):
-            if not free[j]:
-                qd[j] = 0.0
+            qd[j] = u13[j] if prm.mode[j] != 3 else 0.0
+            u13[j] = qd[j]
+        for i in range(3):
+            pv[i] = u13[7 + i]
+            pw[i] = u13[10 + i]
+        for n in range(n_nodes):
+            hn = hstep / node_mass[n]
+            for i in range(3):
+                nv[n, i] += hn * ws.node_f[n, i]
+        _group_power(ws, qd, pv, pw, nv, p_new)
+        for k in range(N_WORK):
+            work[k] += 0.5 * hstep * (p_old[k] + p_new[k])
+        if rate > 0.0:
+            # viscous relaxation: the rest of the kinetic-energy change (accounted, not conservative)
+            ke_new = _quad_form(M13, u13) + _kinetic_nodes(node_mass, nv)
+            pw_sum = 0.0
+            for k in range(N_WORK):
+                pw_sum += 0.5 * hstep * (p_old[k] + p_new[k])
+            work[W_RELAX] += (ke_new - ke_old) - pw_sum
         clock[1] = dt
         if prm.relax[0] > 0.5:
-            ke = 0.5 * (qd @ (Mm @ qd)) + 0.5 * m_tot * np.dot(pv, pv) + 0.5 * (pw @ (Iw @ pw))
+            ke = _quad_form(M13, u13) + _kinetic_nodes(node_mass, nv)
             if ke < clock[2]:
+                work[W_RELAX] -= ke
                 qd[:] = 0.0
                 pv[:] = 0.0
                 pw[:] = 0.0
+                nv[:, :] = 0.0
                 ke = 0.0
                 clock[1] = 0.0
             clock[2] = ke
         itg.cd_position_update(q, qd, dt)
         itg.cd_position_update(pc, pv, dt)
         pq[:] = quat_integrate(pq, pw, dt)
+        for n in range(n_nodes):
+            for i in range(3):
+                nx[n, i] += dt * nv[n, i]
         clock[0] += dt
         if record_every > 0 and (s + 1) % record_every == 0 and n_rec < rec_t.shape[0]:
             rec_t[n_rec] = clock[0]
             rec_q[n_rec] = q
             rec_pc[n_rec] = pc
             rec_pq[n_rec] = pq
-            rec_load[n_rec] = load
+            rec_load[n_rec] = ws.load
             n_rec += 1
-    # residuals at the end state (static imbalance, velocities treated as zero)
-    zero7 = np.zeros(7)
-    pv0 = np.zeros(3)
-    Fc, Mc, hold_m = _evaluate(rig, cargs, lig, prm, q, zero7, pc, pq, pv0, pv0, act, R, p, v, w, F, Mo,
-                               stats, fibres, Q, Mm, h, load)
-    rhs = Q - h
-    rf = np.max(np.abs(F[PATELLA] + m_phys * g))
-    rm = np.max(np.abs(Mo[PATELLA] + np.cross(p[PATELLA] - pc, F[PATELLA])))
-    for j in range(7):
-        if free[j]:
-            if rig.jtype[j] == 1:
-                rf = max(rf, abs(rhs[j]))
-            else:
-                rm = max(rm, abs(rhs[j]))
-    residual[0] = rf
-    residual[1] = rm
-    Rp = R[PATELLA]
-    Iw = Rp @ rig.patella_inertia_kg_m2 @ Rp.T
-    residual[2] = 0.5 * (qd @ (Mm @ qd)) + 0.5 * m_tot * np.dot(pv, pv) + 0.5 * (pw @ (Iw @ pw))
+    if residual.shape[0] > 0:
+        # residuals at the end state (static imbalance: velocities treated as zero)
+        zero7 = np.zeros(7)
+        z3 = np.zeros(3)
+        zn = np.zeros((n_nodes, 3))
+        _evaluate(rig, cargs, cact, cref, largs, prm, q, zero7, pc, pq, z3, z3, act, nx, zn, wc_pts, wc_body, wc_n,
+                  wc_arc, True, ws)
+        rf = 0.0
+        rm = 0.0
+        for i in range(3):
+            rf = max(rf, abs(ws.pat[0, i] + ws.pat[2, i] + ws.pat[4, i] + m_phys * g[i]))
+            rm = max(rm, abs(ws.pat[1, i] + ws.pat[3, i] + ws.pat[5, i]))
+        for n in range(n_nodes):
+            for i in range(3):
+                rf = max(rf, abs(ws.node_f[n, i]))
+        for j in range(7):
+            if prm.mode[j] != 3:
+                r = ws.Qa[j] + ws.Qloss[j] + ws.Qc[j] + ws.Ql[j] + ws.Qe[j] + ws.Qh[j] - ws.h[j]
+                if rig.jtype[j] == 1:
+                    rf = max(rf, abs(r))
+                else:
+                    rm = max(rm, abs(r))
+        residual[0] = rf
+        residual[1] = rm
+        _rotate_inertia(ws.R[PATELLA], Ib, Iw)
+        _mass13(ws, prm, Iw, m_tot, madd, M13)
+        for j in range(7):
+            u13[j] = qd[j]
+        for i in range(3):
+            u13[7 + i] = pv[i]
+            u13[10 + i] = pw[i]
+        residual[2] = _quad_form(M13, u13) + _kinetic_nodes(node_mass, nv)
     return n_rec
+
+
+@njit(cache=True)
+def _kinetic_nodes(node_mass, nv):
+    ke = 0.0
+    for n in range(nv.shape[0]):
+        for i in range(3):
+            ke += 0.5 * node_mass[n] * nv[n, i] * nv[n, i]
+    return ke
 
 
 # ---------------------------------------------------------------- Python API
@@ -407,21 +991,80 @@ class ModelOptions:
     Attributes
     ----------
     safety : float, fraction of the stable increment used
-    dt_s : float or None, s, fixed increment (None: automatic)
-    mass_scaling_dt_s : float or None, s, target increment for fixed mass scaling
-    contact_area_m2 : float, m^2, contact area per pair assumed by the stiffness estimate
-    contact_options : Mapping, passed to ``contact.build_contact_model``
-    hold_stiffness_n_m_per_rad : float, flexion-hold servo used by ``settle``
-    hold_damping_n_m_s_per_rad : float
+    dt_s : float or None, s, fixed increment (None: the mass-scaling target, or the
+        automatic stable increment without mass scaling)
+    mass_scaling_dt_s : float or None, s, target increment of mass scaling
+        (None: no mass scaling, the automatic stable increment). Default 5e-4 s,
+        see the module docstring.
+    mass_scaling : str, ``'selective'`` (stiffness-proportional added mass, updated every
+        increment from the contact state; the default) or ``'fixed'`` (a diagonal added
+        mass computed once at the mounting pose by ``integrator.mass_scaling``)
+    contact_area_factor, contact_area_floor_m2, contact_floor_radius_m, contact_near_m :
+        selective scaling: each pair's stiffness is that of the slave samples within
+        ``contact_near_m`` of the master (isotropic springs of ``dp/dd`` per area), area times
+        ``contact_area_factor``, at least ``contact_area_floor_m2`` (and a rocking stiffness
+        of that floor area as a disc of ``contact_floor_radius_m``), so a contact closing
+        between updates is covered
+    mass_update_every : int, increments between updates of the selective added mass
+    contact_area_m2 : float, m^2, loaded contact area per pair assumed by the stiffness estimate
+    expected_normal_force_n : float, N, normal force per pair for the friction-damping estimate
+    friction_velocity_scale_m_per_s : float, m/s, regularization of contact friction
+        (below it friction is viscous). 5 mm/s: with mu = 0.04 the regularized
+        friction force at 1 mm/s sliding is 0.8 % of the normal force instead of 4 %,
+        a small absolute effect, while 0.1 mm/s would make friction a
+        2e5 N s/m damper that no usable increment survives.
+    contact_options : Mapping, further keywords of ``contact.build_contact_model``
+    ligament_representation : None | 'spring' | 'fibre_reinforced', override every bundle's
+        representation (calibration phase I uses 'spring'); None keeps each bundle's own
+    membrane : MembraneParams or None, sheet parameters (None: defaults with node masses
+        scaled for the increment)
+    wrap_update_every : int, increments between wrapped-path refreshes (1: every increment)
+    contact_active_margin_m : float or None, m, contact active set: only slave samples whose
+        (trilinear) distance to the master was below this margin at the last selection are
+        evaluated; the selection is redone as soon as the relative motion since could bring
+        another sample within the kernel's screen, so results equal the full evaluation
+        (tested). None: every sample every increment.
+    hold_stiffness_n_m_per_rad, hold_damping_n_m_s_per_rad, hold_moment_limit_n_m : float,
+        flexion-hold servo of ``settle`` (its moment saturates at the limit, like a hand)
     """
 
     safety: float = 0.8
     dt_s: float | None = None
-    mass_scaling_dt_s: float | None = None
+    mass_scaling_dt_s: float | None = 5e-4
+    mass_scaling: str = "selective"
+    contact_area_factor: float = 1.5
+    contact_area_floor_m2: float = 2e-4
+    contact_floor_radius_m: float = 0.015
+    contact_near_m: float = 5e-5
+    mass_update_every: int = 5
     contact_area_m2: float = 4e-4
+    expected_normal_force_n: float = 1500.0
+    friction_velocity_scale_m_per_s: float = 5e-3
     contact_options: Mapping = field(default_factory=dict)
+    ligament_representation: str | None = None
+    membrane: MembraneParams | None = None
+    wrap_update_every: int = 20
+    contact_active_margin_m: float | None = 3e-4
     hold_stiffness_n_m_per_rad: float = 2000.0
     hold_damping_n_m_s_per_rad: float = 2.0
+    hold_moment_limit_n_m: float = 50.0
+
+    def __post_init__(self):
+        if not 0.0 < self.safety <= 1.0:
+            raise ValueError(f"ModelOptions.safety: must be in (0, 1], got {self.safety}")
+        for name in ("dt_s", "mass_scaling_dt_s"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise ValueError(f"ModelOptions.{name}: must be > 0 or None, got {value}")
+        if self.ligament_representation not in (None, *lg.REPRESENTATIONS):
+            raise ValueError(f"ModelOptions.ligament_representation: {self.ligament_representation!r} is not "
+                             f"None or one of {lg.REPRESENTATIONS}")
+        if int(self.wrap_update_every) < 1:
+            raise ValueError(f"ModelOptions.wrap_update_every: must be >= 1, got {self.wrap_update_every}")
+        if self.mass_scaling not in ("selective", "fixed"):
+            raise ValueError(f"ModelOptions.mass_scaling: {self.mass_scaling!r} not 'selective' or 'fixed'")
+        if not self.friction_velocity_scale_m_per_s > 0:
+            raise ValueError("ModelOptions.friction_velocity_scale_m_per_s: must be > 0")
 
 
 @dataclass(frozen=True)
@@ -470,18 +1113,20 @@ class KneeModel:
 
     Parameters
     ----------
-    specimen : Specimen (core/specimen.py)
+    specimen : Specimen (core/specimen.py), or None with the keyword parts given
     rig_config : RigConfig
     options : ModelOptions
     contact_model : ContactModel, optional (built from the specimen otherwise)
-    ligaments : (LigamentArrays, fibre names, bundle names), optional
+    ligaments : LigamentModel, optional (built from the specimen otherwise)
     rig_data : RigSpecimenData, optional (from the specimen otherwise)
     frames : AnatomicalFrames, optional (from the specimen otherwise)
     """
 
     def __init__(self, specimen, rig_config: rg.RigConfig, options: ModelOptions | None = None, *,
-                 contact_model: ct.ContactModel | None = None, ligaments=None, rig_data=None, frames=None):
+                 contact_model: ct.ContactModel | None = None, ligaments: lg.LigamentModel | None = None,
+                 rig_data=None, frames=None):
         self.options = options or ModelOptions()
+        opt = self.options
         self.notes: list[str] = []
         self.specimen = specimen
         self.rig_config = rig_config
@@ -490,29 +1135,62 @@ class KneeModel:
         self.mounted = rg.build_rig(data, rig_config)
         self.rig = self.mounted.arrays
         self.frames = frames if frames is not None else kin.anatomical_frames_from_specimen(specimen)
-        self.contact = contact_model if contact_model is not None else ct.build_contact_model(
-            specimen, **dict(self.options.contact_options))
+        if contact_model is None:
+            copts = {"friction_velocity_scale_m_per_s": opt.friction_velocity_scale_m_per_s,
+                     **dict(opt.contact_options)}
+            contact_model = ct.build_contact_model(specimen, **copts)
+        self.contact = contact_model
         if ligaments is None:
-            ligaments = ligament_arrays_from_specimen(specimen)
-            if any(l.wrap or l.via_nodes for l in specimen.ligaments):
-                self.notes.append("straight-line ligament kernel: wrapping surfaces and via nodes ignored")
-        self.ligaments, self.fibre_names, self.bundle_names = ligaments
+            membrane = opt.membrane
+            if membrane is None:
+                membrane = MembraneParams(stable_time_step_s=opt.dt_s or opt.mass_scaling_dt_s or 1e-4)
+            ligaments = lg.build_ligament_model(specimen, representation=opt.ligament_representation,
+                                                membrane=membrane)
+        elif opt.ligament_representation is not None:
+            self.notes.append("ligament_representation ignored: a built LigamentModel was given")
+        self.ligaments = ligaments
+        self.fibre_names = tuple(f"{ligaments.bundle_names[b]}[{f - ligaments.bundle_fibre_start[b]}]"
+                                 for f, b in enumerate(ligaments.fibre_bundle))
+        self.bundle_names = tuple(ligaments.bundle_names)
+        self._largs = ligaments.kernel_args
+        full = self.contact.kernel_args
+        self._cact = tuple(a if i in (0, 1, 2, 4, 10) else np.array(a, copy=True) for i, a in enumerate(full))
+        self._cref = np.full((self.contact.n_pairs, 12), np.nan)
         self.mode = self.rig.mode.copy()
-        self.added_mass = np.zeros(13)
+        self._fixed_added = np.zeros(13)
+        self._madd = np.zeros((13, 13))
         self._reset_state()
-        inc = self.stable_increment()
-        self.increment = inc
-        if self.options.mass_scaling_dt_s is not None:
+        self.increment = self.stable_increment()
+        self.mass_scaling = None
+        if opt.mass_scaling_dt_s is not None and opt.mass_scaling == "fixed":
             Mv, K, C = self._stiffness_estimate()
-            ms = itg.mass_scaling(Mv, K, C, dt_target_s=self.options.mass_scaling_dt_s, safety=self.options.safety)
-            self.added_mass = ms.added_mass.copy()
+            ms = itg.mass_scaling(Mv, K, C, dt_target_s=opt.mass_scaling_dt_s, safety=opt.safety)
+            added = ms.added_mass.copy()
+            added[7:10] = added[7:10].max()     # isotropic, so it is frame independent
+            added[10:13] = added[10:13].max()
+            self._fixed_added = added
             self.mass_scaling = ms
-            self.increment = ms.increment
-        else:
-            self.mass_scaling = None
-        self.dt_s = float(self.options.dt_s) if self.options.dt_s is not None else float(self.increment.dt_s)
+            self.increment = self.stable_increment()
+        dt_auto = float(opt.mass_scaling_dt_s) if opt.mass_scaling_dt_s is not None else float(self.increment.dt_s)
+        self._dt = np.array([float(opt.dt_s) if opt.dt_s is not None else dt_auto])
+        if self.ligaments.n_nodes and self.ligaments.stable_time_step_s < self._dt[0] * (1 - 1e-9):
+            self.notes.append(f"membrane node masses are scaled for {self.ligaments.stable_time_step_s:.2e} s, "
+                              f"below the increment {self._dt[0]:.2e} s: nodes may be unstable")
+        self._energy0 = 0.0
+        self._energy0 = self._mechanical_energy()
 
     # ---------------------------------------------------------- state
+
+    @property
+    def dt_s(self) -> float:
+        """Increment of ``step``, s (settable; the solver node sets control period / substeps)."""
+        return float(self._dt[0])
+
+    @dt_s.setter
+    def dt_s(self, value: float) -> None:
+        if not value > 0:
+            raise ValueError(f"dt_s: must be > 0, got {value}")
+        self._dt[0] = float(value)
 
     def _reset_state(self) -> None:
         self.q = np.zeros(7)
@@ -521,38 +1199,103 @@ class KneeModel:
         self.patella_quat = matrix_to_quat(np.ascontiguousarray(self.rig.R_world_patella0))
         self.patella_v = np.zeros(3)
         self.patella_w = np.zeros(3)
+        R, p, _, _ = self.body_states()
+        # membrane nodes: relaxed positions at the reference pose, carried with the origin body
+        L = self.ligaments
+        self.node_x = np.zeros((L.n_nodes, 3))
+        for n in range(L.n_nodes):
+            self.node_x[n] = L.node_x_m[n]
+        if L.n_nodes:
+            # place nodes with the average of origin and insertion body motion: exact for identical
+            # poses (mounting at 0 flexion), a start for the solver otherwise
+            for bd in range(L.n_bundles):
+                if L.bundle_representations[bd] != "fibre_reinforced":
+                    continue
+                f0 = L.bundle_fibre_start[bd]
+                bo, bi = L.fibre_origin_body[f0], L.fibre_insertion_body[f0]
+                start = L.bundle_point_start[bd]
+                rows, cols = L.bundle_grid_rows[bd], L.bundle_grid_cols[bd]
+                for r in range(rows):
+                    t = r / (rows - 1)
+                    for cidx in range(cols):
+                        nd = L.point_node[start + r * cols + cidx]
+                        if nd < 0:
+                            continue
+                        x0 = L.node_x_m[nd]
+                        self.node_x[nd] = (1 - t) * (R[bo] @ x0 + p[bo]) + t * (R[bi] @ x0 + p[bi])
+        self.node_v = np.zeros((L.n_nodes, 3))
+        self.wrap_points_body_m = np.zeros((L.n_fibres, N_CHAIN, 3))
+        self.wrap_point_body = np.zeros((L.n_fibres, N_CHAIN), dtype=np.int64)
+        self.wrap_n_points = np.zeros(L.n_fibres, dtype=np.int64)
+        self.wrap_arc_length_m = np.zeros(L.n_fibres)
+        if hasattr(self, "_cref"):
+            self._cref[:] = np.nan
+        if hasattr(self, "_madd"):
+            self._madd[:] = 0.0
         self.act = np.zeros((7, 2))
-        self.clock = np.zeros(3)
+        self.clock = np.zeros(4)
         self.work = np.zeros(N_WORK)
         self.command = np.zeros(7)
 
     def reset(self) -> None:
         """Back to the mounting pose at t = 0, at rest, with zero commands."""
         self._reset_state()
+        self._energy0 = 0.0
+        self._energy0 = self._mechanical_energy()
 
     def state_vector(self) -> np.ndarray:
-        """(34,) float64: q, qd, patella COM, quaternion, v, w, actuator states (for determinism checks)."""
+        """(34 + 6 n_nodes,) float64: q, qd, patella COM, quaternion, v, w, actuator states, nodes x, v."""
         return np.concatenate([self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
-                               self.patella_w, self.act.ravel()])
+                               self.patella_w, self.act.ravel(), self.node_x.ravel(), self.node_v.ravel()])
 
     def _params(self, *, mode=None, body_force=None, body_moment=None, hold=None, relax=(0.0, 0.0)):
         hold_arr = np.zeros(5)
         if hold is not None:
-            hold_arr[:4] = (1.0, hold, self.options.hold_stiffness_n_m_per_rad, self.options.hold_damping_n_m_s_per_rad)
+            hold_arr[:] = (1.0, hold, self.options.hold_stiffness_n_m_per_rad, self.options.hold_damping_n_m_s_per_rad,
+                           self.options.hold_moment_limit_n_m)
         return StepParams(
-            dt_s=np.array([self.dt_s]),
-            mode=np.ascontiguousarray(self.mode if mode is None else mode, dtype=np.int64),
-            added_mass=self.added_mass,
+            dt_s=self._dt,
+            mode=self.mode if mode is None else np.ascontiguousarray(mode, dtype=np.int64),
+            added_mass=self._fixed_added,
             body_force_n=np.zeros((B.N_BODIES, 3)) if body_force is None else body_force,
             body_moment_nm=np.zeros((B.N_BODIES, 3)) if body_moment is None else body_moment,
             hold=hold_arr,
             hold_axis_femur=np.ascontiguousarray(self.frames.T_femur_anat[:3, 1]),
-            relax=np.array(relax, dtype=np.float64))
+            relax=np.array(relax, dtype=np.float64),
+            node_mass_kg=self.ligaments.node_mass_kg,
+            wrap_every=np.array([int(self.options.wrap_update_every)], dtype=np.int64),
+            contact_margin_m=np.array([float(self.options.contact_active_margin_m or 0.0)]),
+            mass_scaling=np.array([1.0 if (self.options.mass_scaling == "selective"
+                                           and self.options.mass_scaling_dt_s is not None) else 0.0,
+                                   self.options.contact_area_factor, self.options.contact_area_floor_m2,
+                                   float(self.ligaments.membrane.n_segments), self.options.safety,
+                                   float(self.options.mass_update_every), self.options.contact_near_m,
+                                   self.options.contact_floor_radius_m]))
 
     # ---------------------------------------------------------- stable increment
 
+    def _point_jacobian(self, body, x, n=13):
+        J = np.zeros((3, n))
+        if body == PATELLA:
+            J[:, 7:10] = np.eye(3)
+            r = x - self.patella_com_m
+            J[:, 10:13] = -np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        else:
+            Jr = np.zeros((3, 7))
+            rg.rig_point_jacobian(self.rig, self.q, body, np.ascontiguousarray(x), Jr)
+            J[:, :7] = Jr
+        return J
+
     def _stiffness_estimate(self):
-        """Velocity-space M (13x13), K and C bounds from the stiffest elements at the current pose."""
+        """Velocity-space M (13x13), K and C bounds from the stiffest elements at the current pose.
+
+        Ligament fibres as straight springs ``k / l0`` along their chord (a
+        membrane fibre's border segment ``n_segments k / l0``); each contact
+        pair as an isotropic spring ``dp/dd * contact_area_m2`` at its sample
+        centre (so the bound does not depend on the normal's direction in
+        the pose) plus its regularized friction damper; servos, end stops,
+        joint damping and the flexion hold on the rig coordinates.
+        """
         n = 13
         Mv = np.zeros((n, n))
         Mm = np.zeros((7, 7))
@@ -565,55 +1308,49 @@ class KneeModel:
         R, p, v, w = self.body_states()
         K = np.zeros((n, n))
         C = np.zeros((n, n))
-
-        def point_jac(body, x):
-            J = np.zeros((3, n))
-            if body == PATELLA:
-                J[:, 7:10] = np.eye(3)
-                r = x - self.patella_com_m
-                J[:, 10:] = -np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-            else:
-                Jr = np.zeros((3, 7))
-                rg.rig_point_jacobian(self.rig, self.q, body, x, Jr)
-                J[:, :7] = Jr
-            return J
-
-        lig = self.ligaments
-        for i in range(lig.body_a.shape[0]):
-            a, b = lig.body_a[i], lig.body_b[i]
-            xa = R[a] @ lig.point_a_m[i] + p[a]
-            xb = R[b] @ lig.point_b_m[i] + p[b]
+        L = self.ligaments
+        for f in range(L.n_fibres):
+            a, b = L.fibre_origin_body[f], L.fibre_insertion_body[f]
+            xa = R[a] @ L.fibre_origin_m[f] + p[a]
+            xb = R[b] @ L.fibre_insertion_m[f] + p[b]
             d = xb - xa
-            nrm = d / np.linalg.norm(d)
-            Je = nrm @ (point_jac(b, xb) - point_jac(a, xa))
-            l0 = lig.slack_length_m[i]
-            K += lig.stiffness_n_per_strain[i] / l0 * np.outer(Je, Je)
-            C += lig.damping_n_s_per_strain[i] / l0 * np.outer(Je, Je)
+            nrm = d / max(np.linalg.norm(d), 1e-12)
+            l0 = L.fibre_slack_length_m[f]
+            if L.fibre_is_membrane[f]:
+                l0 = l0 / L.membrane.n_segments
+            kf = L.fibre_stiffness_n_per_strain[f] / l0
+            cf = L.fibre_damping_n_s_per_strain[f] / l0
+            for body, x, sign in ((a, xa, -1.0), (b, xb, 1.0)):
+                # each end against a fixed node (membranes) or the other end (springs)
+                if L.fibre_is_membrane[f]:
+                    Je = nrm @ self._point_jacobian(body, x)
+                    K += kf * np.outer(Je, Je)
+                    C += cf * np.outer(Je, Je)
+            if not L.fibre_is_membrane[f]:
+                Je = nrm @ (self._point_jacobian(b, xb) - self._point_jacobian(a, xa))
+                K += kf * np.outer(Je, Je)
+                C += cf * np.outer(Je, Je)
         kc = ct.contact_stiffness_estimate(self.contact, contact_area_m2=self.options.contact_area_m2)
+        cfr = ct.friction_damping_estimate(self.contact, self.options.expected_normal_force_n)
         cm = self.contact
         for k in range(cm.n_pairs):
             sb, mb = int(cm.pair_slave_body[k]), int(cm.pair_master_body[k])
-            s0, s1 = cm.pair_sample_start[k], cm.pair_sample_start[k + 1]
-            nrm_b = np.sum(cm.sample_normal[s0:s1] * cm.sample_area_m2[s0:s1, None], axis=0)
-            nrm = R[sb] @ (nrm_b / max(np.linalg.norm(nrm_b), 1e-12))
             x = R[sb] @ cm.pair_centre_m[k] + p[sb]
-            for direction, stiff in ((nrm, kc[k]),):
-                Je = direction @ (point_jac(sb, x) - point_jac(mb, x))
-                K += stiff * np.outer(Je, Je)
+            Jr = self._point_jacobian(sb, x) - self._point_jacobian(mb, x)
+            K += kc[k] * Jr.T @ Jr
+            C += cfr[k] * Jr.T @ Jr
         for j in range(7):
             if self.mode[j] == rg.MODE_POSITION:
                 K[j, j] += self.rig.servo_stiffness[j]
                 C[j, j] += self.rig.servo_damping[j]
             K[j, j] += self.rig.stop_stiffness[j]
             C[j, j] += self.rig.damping[j] + self.rig.stop_damping[j] + self.rig.friction[j] / self.rig.friction_velocity[j]
-        # flexion hold used by settle
+        # flexion hold used by settle: angular Jacobians by finite differences of the body rotations
         e1 = R[FEMUR] @ self.frames.T_femur_anat[:3, 1]
         Jh = np.zeros(n)
-        Jw = np.zeros((3, 7))
         for body, sign in ((TIBIA, 1.0), (FEMUR, -1.0)):
-            Jw[:] = 0.0
+            Jw = np.zeros((3, 7))
             eps = 1e-7
-            # angular Jacobian by finite differences of the body rotation
             for j in range(7):
                 dq = np.zeros(7)
                 dq[j] = eps
@@ -623,16 +1360,24 @@ class KneeModel:
             Jh[:7] += sign * e1 @ Jw
         K += self.options.hold_stiffness_n_m_per_rad * np.outer(Jh, Jh)
         C += self.options.hold_damping_n_m_s_per_rad * np.outer(Jh, Jh)
-        # mass scaling adds to the diagonal (patella rotation in body axes -> world)
-        Mv[np.arange(7), np.arange(7)] += self.added_mass[:7]
-        Mv[7:10, 7:10] += np.diag(self.added_mass[7:10])
-        Mv[10:, 10:] += Rp @ np.diag(self.added_mass[10:]) @ Rp.T
         return Mv, K, C
 
     def stable_increment(self) -> itg.StableIncrement:
-        """Stable increment at the current pose from ligaments, contact, servos and stops."""
+        """Stable increment at the current pose (with the current added mass)."""
         Mv, K, C = self._stiffness_estimate()
+        Mv = Mv + np.diag(self._fixed_added) + self._madd
         return itg.stable_increment(Mv, K, C, safety=self.options.safety)
+
+    @property
+    def added_mass(self) -> np.ndarray:
+        """(13,) float64, added mass now: rig coordinates (kg or kg m^2), patella translation (kg)
+        and rotation (kg m^2, world axes): the fixed part plus the diagonal of the selective part."""
+        return self._fixed_added + np.diag(self._madd)
+
+    @property
+    def added_mass_matrix(self) -> np.ndarray:
+        """(13, 13) float64, the full added mass now (fixed diagonal + selective)."""
+        return np.diag(self._fixed_added) + self._madd
 
     # ---------------------------------------------------------- body states
 
@@ -673,7 +1418,7 @@ class KneeModel:
         return np.ascontiguousarray(cmd)
 
     def step(self, n_steps: int, commands=None, *, record_every: int = 0) -> Trajectory:
-        """Advance the dynamic mode by ``n_steps`` increments of ``self.dt_s``.
+        """Advance the dynamic mode by ``n_steps`` increments of ``self.dt_s`` (one numba call).
 
         Parameters
         ----------
@@ -690,15 +1435,26 @@ class KneeModel:
         if n_steps < 0:
             raise ValueError(f"n_steps: must be >= 0, got {n_steps}")
         cmd = self._commands(commands, n_steps)
-        return self._run(n_steps, cmd, self._params(), record_every)
+        prm = self._step_params()
+        return self._run(n_steps, cmd, prm, record_every)
+
+    def _step_params(self):
+        cached = getattr(self, "_prm_cache", None)
+        if cached is None or cached.mode is not self.mode:
+            cached = self._params()
+            self._prm_cache = cached
+        return cached
+
+    _NO_RESIDUAL = np.zeros(0)
 
     def _run(self, n_steps, cmd, prm, record_every, residual=None):
         n_rec = n_steps // record_every if record_every > 0 else 0
         rec = (np.zeros(n_rec), np.zeros((n_rec, 7)), np.zeros((n_rec, 3)), np.zeros((n_rec, 4)), np.zeros((n_rec, 7)))
-        res = np.zeros(3) if residual is None else residual
-        _advance(self.rig, self.contact.kernel_args, self.ligaments, prm, cmd, n_steps, self.q, self.qd,
-                 self.patella_com_m, self.patella_quat, self.patella_v, self.patella_w, self.act, self.clock,
-                 self.work, record_every, *rec, res)
+        res = self._NO_RESIDUAL if residual is None else residual
+        _advance(self.rig, self.contact.kernel_args, self._cact, self._cref, self._largs, prm, cmd, n_steps, self.q, self.qd,
+                 self.patella_com_m, self.patella_quat, self.patella_v, self.patella_w, self.act,
+                 self.node_x, self.node_v, self.wrap_points_body_m, self.wrap_point_body, self.wrap_n_points,
+                 self.wrap_arc_length_m, self._madd, self.clock, self.work, record_every, *rec, res)
         return Trajectory(*rec)
 
     # ---------------------------------------------------------- quasi-static mode
@@ -706,7 +1462,7 @@ class KneeModel:
     def settle(self, *, modes: Mapping[str, str] | None = None, loads: Mapping[str, float] | None = None,
                body_loads: Sequence[BodyLoad] = (), hold_flexion_rad: float | None = None,
                force_tol_n: float = 0.05, moment_tol_nm: float = 0.005, kinetic_energy_tol_j: float = 1e-7,
-               max_iterations: int = 200_000, check_every: int = 500, viscous_rate_per_s: float = 0.0) -> SettleResult:
+               max_iterations: int = 200_000, check_every: int = 200, viscous_rate_per_s: float = 0.0) -> SettleResult:
         """Quasi-static equilibrium by dynamic relaxation.
 
         Parameters
@@ -721,6 +1477,9 @@ class KneeModel:
         hold_flexion_rad : float, optional
             Hold knee flexion (about the femoral M-L axis) with a stiff servo.
         force_tol_n, moment_tol_nm, kinetic_energy_tol_j : convergence tolerances
+            (largest out-of-balance generalized force on a free prismatic rig
+            coordinate, on the patella or on a membrane node; moment on a free
+            revolute coordinate or the patella; kinetic energy)
         max_iterations, check_every : int
         viscous_rate_per_s : float, extra mass-proportional damping
 
@@ -757,28 +1516,33 @@ class KneeModel:
             M[b] += m + np.cross(R[b] @ np.asarray(load.point_m, dtype=np.float64), f)
         prm = self._params(mode=mode, body_force=F, body_moment=M, hold=hold_flexion_rad,
                            relax=(1.0, viscous_rate_per_s))
-        self.qd[:] = 0.0
-        self.patella_v[:] = 0.0
-        self.patella_w[:] = 0.0
+        self._zero_velocities()
         self.clock[1] = 0.0
         self.clock[2] = 0.0
         residual = np.zeros(3)
         try:
             self.rig.bandwidth_rad_per_s[:] = 1e12  # demands held exactly during relaxation
+
             def chunk(n):
                 self._run(n, cmd, prm, 0, residual)
                 return residual[2], residual[0], residual[1]
+
             res = itg.dynamic_relaxation(chunk, force_tol_n=force_tol_n, moment_tol_nm=moment_tol_nm,
                                          kinetic_energy_tol_j=kinetic_energy_tol_j, max_iterations=max_iterations,
                                          check_every=check_every)
         finally:
             self.rig.bandwidth_rad_per_s[:] = rig_bw
-        self.qd[:] = 0.0
-        self.patella_v[:] = 0.0
-        self.patella_w[:] = 0.0
+        self._zero_velocities()
+        self.clock[1] = 0.0
         tf = self.tibiofemoral()
         return SettleResult(res.converged, res.residual_force_n, res.residual_moment_nm, res.kinetic_energy_j,
                             res.iterations, res.message, float(tf.flexion_rad[0]))
+
+    def _zero_velocities(self):
+        self.qd[:] = 0.0
+        self.patella_v[:] = 0.0
+        self.patella_w[:] = 0.0
+        self.node_v[:] = 0.0
 
     # ---------------------------------------------------------- outputs
 
@@ -805,35 +1569,25 @@ class KneeModel:
         return (kin.tibiofemoral_kinematics(Tf, Tt, self.frames),
                 kin.patellofemoral_kinematics(Tf, Tp, self.frames, Tt))
 
-    def outputs(self) -> dict:
-        """Everything reported at the current state (SI units, world frame, sides named).
-
-        Keys: ``time_s``, ``side``, ``T_world_body`` (4, 4, 4) in ``bodies.BODY_NAMES``
-        order, ``tibiofemoral`` and ``patellofemoral`` (kinematics dataclasses),
-        ``ligaments`` (per-fibre names, length_m, strain, force_n; per-bundle force_n),
-        ``contact`` (per-compartment CompartmentStats), ``actuators`` (per channel:
-        position, velocity, load, command, mode), ``energy_j`` (kinetic, ligament
-        strain, work of contact/ligaments/actuators/external loads).
-        """
+    def ligament_state(self) -> lg.LigamentResult:
+        """Ligament wrenches and fibre/bundle outputs at the current state (paths resolved afresh)."""
         R, p, v, w = self.body_states()
-        T = np.stack([_pose(R[b], p[b]) for b in range(B.N_BODIES)])
-        fibres = np.zeros((self.ligaments.body_a.shape[0], 4))
-        F = np.zeros((B.N_BODIES, 3))
-        M = np.zeros((B.N_BODIES, 3))
-        ligament_kernel(self.ligaments, R, p, v, w, F, M, fibres)
-        _, _, stats = ct.contact_wrenches(self.contact, R, p, v, w)
-        bundle_force = np.zeros(len(self.bundle_names))
-        np.add.at(bundle_force, self.ligaments.bundle, fibres[:, 2])
+        return lg.ligament_wrenches(self.ligaments, R, p, v, w, self.node_x, self.node_v)
+
+    def _kinetic_energy(self) -> float:
         Mm = np.zeros((7, 7))
         h = np.zeros(7)
         rg.rig_dynamics(self.rig, self.q, self.qd, Mm, h)
-        Rp = R[PATELLA]
-        Iw = Rp @ self.rig.patella_inertia_kg_m2 @ Rp.T
-        ke = 0.5 * self.qd @ Mm @ self.qd + 0.5 * self.rig.patella_mass_kg[0] * self.patella_v @ self.patella_v \
-            + 0.5 * self.patella_w @ Iw @ self.patella_w
-        load = np.zeros(7)
-        Q = np.zeros(7)
-        rg.actuator_generalized_forces(self.rig, self.mode, self.q, self.qd, self.act, Q, load)
+        Rp = quat_to_matrix(self.patella_quat)
+        M13 = self.added_mass_matrix
+        M13[:7, :7] += Mm
+        M13[7:10, 7:10] += np.eye(3) * self.rig.patella_mass_kg[0]
+        Ib = self.rig.patella_inertia_kg_m2
+        M13[10:, 10:] += Rp @ Ib @ Rp.T
+        u = np.concatenate([self.qd, self.patella_v, self.patella_w])
+        return float(0.5 * u @ M13 @ u + 0.5 * np.sum(self.ligaments.node_mass_kg[:, None] * self.node_v ** 2))
+
+    def _gravity_potential(self) -> float:
         g = self.rig.gravity_m_per_s2
         v_grav = -self.rig.patella_mass_kg[0] * g @ self.patella_com_m
         Rl = np.zeros((7, 3, 3))
@@ -841,25 +1595,53 @@ class KneeModel:
         rg.rig_links(self.rig, self.q, self.qd, Rl, pl, wl, vl, ab, aa, ax, org)
         for k in range(7):
             v_grav -= self.rig.link_mass_kg[k] * g @ (pl[k] + Rl[k] @ self.rig.link_com_m[k])
+        return float(v_grav)
+
+    def _mechanical_energy(self) -> float:
+        return self._kinetic_energy() + self._gravity_potential() - float(np.sum(self.work)) - self._energy0
+
+    def outputs(self) -> dict:
+        """Everything reported at the current state (SI units, world frame, sides named).
+
+        Keys: ``time_s``, ``side``, ``T_world_body`` (4, 4, 4) in ``bodies.BODY_NAMES``
+        order, ``tibiofemoral`` and ``patellofemoral`` (kinematics dataclasses),
+        ``ligaments`` (per-fibre names, bundle index, length_m, strain, force_n;
+        per-bundle names, force_n, strain, length_m), ``contact`` (per-compartment
+        CompartmentStats), ``actuators`` (per channel: position, velocity, load,
+        command, mode), ``energy_j`` (kinetic incl. added mass, gravity potential,
+        ligament strain energy, the work of every group (``W_NAMES``) and
+        ``balance_error`` = kinetic + gravity potential - all work - its value at reset).
+        """
+        R, p, v, w = self.body_states()
+        T = np.stack([_pose(R[b], p[b]) for b in range(B.N_BODIES)])
+        L = self.ligaments
+        lr = lg.ligament_wrenches(L, R, p, v, w, self.node_x, self.node_v)
+        _, _, stats = ct.contact_wrenches(self.contact, R, p, v, w)
+        load = np.zeros(7)
+        Q = np.zeros(7)
+        rg.actuator_generalized_forces(self.rig, self.mode, self.q, self.qd, self.act, Q, load)
+        strain_energy = fibre_strain_energy_j(lr.fibre_strain, L.fibre_stiffness_n_per_strain,
+                                              L.fibre_transition_strain, L.fibre_slack_length_m)
+        energy = {"kinetic": self._kinetic_energy(), "gravity_potential": self._gravity_potential(),
+                  "ligament_strain": float(np.sum(strain_energy))}
+        for k, name in enumerate(W_NAMES):
+            energy[name] = float(self.work[k])
+        energy["balance_error"] = self._mechanical_energy()
         return {
             "time_s": float(self.clock[0]),
             "side": self.side,
             "T_world_body": T,
             "tibiofemoral": kin.tibiofemoral_kinematics(T[FEMUR], T[TIBIA], self.frames),
             "patellofemoral": kin.patellofemoral_kinematics(T[FEMUR], T[PATELLA], self.frames, T[TIBIA]),
-            "ligaments": {"fibre_names": self.fibre_names, "fibre_bundle": np.asarray(self.ligaments.bundle).copy(),
-                          "length_m": fibres[:, 0].copy(),
-                          "strain": fibres[:, 1].copy(), "force_n": fibres[:, 2].copy(),
-                          "bundle_names": self.bundle_names, "bundle_force_n": bundle_force},
+            "ligaments": {"fibre_names": self.fibre_names, "fibre_bundle": np.asarray(L.fibre_bundle).copy(),
+                          "length_m": lr.fibre_length_m, "strain": lr.fibre_strain, "force_n": lr.fibre_force_n,
+                          "bundle_names": self.bundle_names, "bundle_force_n": lr.bundle_force_n,
+                          "bundle_strain": lr.bundle_strain, "bundle_length_m": lr.bundle_length_m},
             "contact": stats.by_compartment(),
             "actuators": {name: {"position": float(self.q[j]), "velocity": float(self.qd[j]),
                                  "load": float(load[j]), "command": float(self.command[j]),
                                  "mode": rg.MODES[int(self.mode[j])]} for j, name in enumerate(rg.CHANNELS)},
-            "energy_j": {"kinetic": float(ke), "gravity_potential": float(v_grav),
-                         "ligament_strain": float(np.sum(fibres[:, 3])),
-                         "work_contact": float(self.work[W_CONTACT]), "work_ligament": float(self.work[W_LIGAMENT]),
-                         "work_actuators": float(self.work[W_ACTUATOR]),
-                         "work_external": float(self.work[W_EXTERNAL]), "work_flexion_hold": float(self.work[W_HOLD])},
+            "energy_j": energy,
         }
 
 

@@ -87,6 +87,11 @@ __all__ = [
     "rig_point_jacobian",
     "actuator_update",
     "actuator_generalized_forces",
+    "actuator_split_forces",
+    "rig_links",
+    "rig_dynamics_from_links",
+    "rig_body_states_from_links",
+    "rig_project_wrench_from_links",
 ]
 
 CHANNELS = ("hip_is", "hip_flexion", "quadriceps", "ankle_ml", "ankle_flexion", "ankle_vv", "ankle_ie")
@@ -640,42 +645,181 @@ def rig_links(rig, q, qd, R, p, w, v, alpha_b, a_b, axis_w, origin_w):
         in the world.
     """
     n = q.shape[0]
+    Rj = np.empty((3, 3))
+    o = np.empty(3)
+    u = np.empty(3)
+    r = np.empty(3)
+    Rp = np.empty((3, 3))
+    pp = np.empty(3)
+    wp = np.empty(3)
+    vp = np.empty(3)
+    alp = np.empty(3)
+    ap = np.empty(3)
     for k in range(n):
         par = rig.parent[k]
-        if par < 0:
-            Rp = np.eye(3)
-            pp = np.zeros(3)
-            wp = np.zeros(3)
-            vp = np.zeros(3)
-            alp = np.zeros(3)
-            ap = np.zeros(3)
-        else:
-            Rp = R[par]
-            pp = p[par]
-            wp = w[par]
-            vp = v[par]
-            alp = alpha_b[par]
-            ap = a_b[par]
-        o = pp + Rp @ rig.joint_offset_m[k]
-        u = Rp @ rig.joint_axis[k]
-        axis_w[k] = u
-        origin_w[k] = o
+        for i in range(3):
+            if par < 0:
+                for j in range(3):
+                    Rp[i, j] = 1.0 if i == j else 0.0
+                pp[i] = 0.0
+                wp[i] = 0.0
+                vp[i] = 0.0
+                alp[i] = 0.0
+                ap[i] = 0.0
+            else:
+                for j in range(3):
+                    Rp[i, j] = R[par, i, j]
+                pp[i] = p[par, i]
+                wp[i] = w[par, i]
+                vp[i] = v[par, i]
+                alp[i] = alpha_b[par, i]
+                ap[i] = a_b[par, i]
+        for i in range(3):
+            o[i] = pp[i] + Rp[i, 0] * rig.joint_offset_m[k, 0] + Rp[i, 1] * rig.joint_offset_m[k, 1] \
+                + Rp[i, 2] * rig.joint_offset_m[k, 2]
+            u[i] = Rp[i, 0] * rig.joint_axis[k, 0] + Rp[i, 1] * rig.joint_axis[k, 1] + Rp[i, 2] * rig.joint_axis[k, 2]
+            axis_w[k, i] = u[i]
+            origin_w[k, i] = o[i]
+        # w x (w x r) etc. with explicit cross products
         if rig.jtype[k] == 0:  # revolute
-            R[k] = axis_angle_matrix(u, q[k]) @ Rp
-            p[k] = o
-            w[k] = wp + u * qd[k]
-            r = o - pp
-            v[k] = vp + _cross(wp, r)
-            alpha_b[k] = alp + _cross(wp, u) * qd[k]
-            a_b[k] = ap + _cross(alp, r) + _cross(wp, _cross(wp, r))
+            c = math.cos(q[k])
+            sn = math.sin(q[k])
+            C = 1.0 - c
+            x, y, z = u[0], u[1], u[2]
+            Rj[0, 0] = c + x * x * C
+            Rj[0, 1] = x * y * C - z * sn
+            Rj[0, 2] = x * z * C + y * sn
+            Rj[1, 0] = y * x * C + z * sn
+            Rj[1, 1] = c + y * y * C
+            Rj[1, 2] = y * z * C - x * sn
+            Rj[2, 0] = z * x * C - y * sn
+            Rj[2, 1] = z * y * C + x * sn
+            Rj[2, 2] = c + z * z * C
+            for i in range(3):
+                for j in range(3):
+                    R[k, i, j] = Rj[i, 0] * Rp[0, j] + Rj[i, 1] * Rp[1, j] + Rj[i, 2] * Rp[2, j]
+                p[k, i] = o[i]
+                w[k, i] = wp[i] + u[i] * qd[k]
+                r[i] = o[i] - pp[i]
         else:
-            R[k] = Rp
-            p[k] = o + u * q[k]
-            w[k] = wp
-            r = p[k] - pp
-            v[k] = vp + _cross(wp, r) + u * qd[k]
-            alpha_b[k] = alp
-            a_b[k] = ap + _cross(alp, r) + _cross(wp, _cross(wp, r)) + 2.0 * _cross(wp, u) * qd[k]
+            for i in range(3):
+                for j in range(3):
+                    R[k, i, j] = Rp[i, j]
+                p[k, i] = o[i] + u[i] * q[k]
+                w[k, i] = wp[i]
+                r[i] = p[k, i] - pp[i]
+        wxr0 = wp[1] * r[2] - wp[2] * r[1]
+        wxr1 = wp[2] * r[0] - wp[0] * r[2]
+        wxr2 = wp[0] * r[1] - wp[1] * r[0]
+        v[k, 0] = vp[0] + wxr0
+        v[k, 1] = vp[1] + wxr1
+        v[k, 2] = vp[2] + wxr2
+        # bias: a = ap + al x r + w x (w x r)
+        a_b[k, 0] = ap[0] + alp[1] * r[2] - alp[2] * r[1] + wp[1] * wxr2 - wp[2] * wxr1
+        a_b[k, 1] = ap[1] + alp[2] * r[0] - alp[0] * r[2] + wp[2] * wxr0 - wp[0] * wxr2
+        a_b[k, 2] = ap[2] + alp[0] * r[1] - alp[1] * r[0] + wp[0] * wxr1 - wp[1] * wxr0
+        wxu0 = wp[1] * u[2] - wp[2] * u[1]
+        wxu1 = wp[2] * u[0] - wp[0] * u[2]
+        wxu2 = wp[0] * u[1] - wp[1] * u[0]
+        if rig.jtype[k] == 0:
+            alpha_b[k, 0] = alp[0] + wxu0 * qd[k]
+            alpha_b[k, 1] = alp[1] + wxu1 * qd[k]
+            alpha_b[k, 2] = alp[2] + wxu2 * qd[k]
+        else:
+            for i in range(3):
+                alpha_b[k, i] = alp[i]
+                v[k, i] += u[i] * qd[k]
+            a_b[k, 0] += 2.0 * wxu0 * qd[k]
+            a_b[k, 1] += 2.0 * wxu1 * qd[k]
+            a_b[k, 2] += 2.0 * wxu2 * qd[k]
+
+
+@njit(cache=True)
+def rig_dynamics_from_links(rig, q, qd, R, p, w, v, alb, ab, ax, org, M, h):
+    """:func:`rig_dynamics` from the link arrays of :func:`rig_links` (same state).
+
+    Parameters
+    ----------
+    rig : RigModel
+    q, qd : (7,) float64
+    R, p, w, v, alb, ab, ax, org : link arrays filled by :func:`rig_links`
+    M : (7, 7) float64, out; h : (7,) float64, out
+    """
+    n = q.shape[0]
+    for a in range(n):
+        h[a] = 0.0
+        for b in range(n):
+            M[a, b] = 0.0
+    g = rig.gravity_m_per_s2
+    Jv = np.zeros((3, n))
+    Jw = np.zeros((3, n))
+    IJ = np.zeros((3, n))
+    Iw = np.empty((3, 3))
+    c = np.empty(3)
+    rc = np.empty(3)
+    f = np.empty(3)
+    tau = np.empty(3)
+    Iww = np.empty(3)
+    for k in range(n):
+        m = rig.link_mass_kg[k]
+        Rk = R[k]
+        Il = rig.link_inertia_kg_m2[k]
+        for i in range(3):
+            c[i] = p[k, i] + Rk[i, 0] * rig.link_com_m[k, 0] + Rk[i, 1] * rig.link_com_m[k, 1] \
+                + Rk[i, 2] * rig.link_com_m[k, 2]
+            rc[i] = c[i] - p[k, i]
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for a in range(3):
+                    for b in range(3):
+                        acc += Rk[i, a] * Il[a, b] * Rk[j, b]
+                Iw[i, j] = acc
+        for j in range(n):
+            for i in range(3):
+                Jv[i, j] = 0.0
+                Jw[i, j] = 0.0
+            if not rig.ancestor[k, j]:
+                continue
+            if rig.jtype[j] == 0:
+                d0 = c[0] - org[j, 0]
+                d1 = c[1] - org[j, 1]
+                d2 = c[2] - org[j, 2]
+                Jv[0, j] = ax[j, 1] * d2 - ax[j, 2] * d1
+                Jv[1, j] = ax[j, 2] * d0 - ax[j, 0] * d2
+                Jv[2, j] = ax[j, 0] * d1 - ax[j, 1] * d0
+                for i in range(3):
+                    Jw[i, j] = ax[j, i]
+            else:
+                for i in range(3):
+                    Jv[i, j] = ax[j, i]
+        wk = w[k]
+        al = alb[k]
+        wxr0 = wk[1] * rc[2] - wk[2] * rc[1]
+        wxr1 = wk[2] * rc[0] - wk[0] * rc[2]
+        wxr2 = wk[0] * rc[1] - wk[1] * rc[0]
+        f[0] = m * (ab[k, 0] + al[1] * rc[2] - al[2] * rc[1] + wk[1] * wxr2 - wk[2] * wxr1 - g[0])
+        f[1] = m * (ab[k, 1] + al[2] * rc[0] - al[0] * rc[2] + wk[2] * wxr0 - wk[0] * wxr2 - g[1])
+        f[2] = m * (ab[k, 2] + al[0] * rc[1] - al[1] * rc[0] + wk[0] * wxr1 - wk[1] * wxr0 - g[2])
+        for i in range(3):
+            Iww[i] = Iw[i, 0] * wk[0] + Iw[i, 1] * wk[1] + Iw[i, 2] * wk[2]
+            tau[i] = Iw[i, 0] * al[0] + Iw[i, 1] * al[1] + Iw[i, 2] * al[2]
+        tau[0] += wk[1] * Iww[2] - wk[2] * Iww[1]
+        tau[1] += wk[2] * Iww[0] - wk[0] * Iww[2]
+        tau[2] += wk[0] * Iww[1] - wk[1] * Iww[0]
+        for j in range(n):
+            for i in range(3):
+                IJ[i, j] = Iw[i, 0] * Jw[0, j] + Iw[i, 1] * Jw[1, j] + Iw[i, 2] * Jw[2, j]
+        for a in range(n):
+            if not rig.ancestor[k, a]:
+                continue
+            h[a] += Jv[0, a] * f[0] + Jv[1, a] * f[1] + Jv[2, a] * f[2] \
+                + Jw[0, a] * tau[0] + Jw[1, a] * tau[1] + Jw[2, a] * tau[2]
+            for b in range(n):
+                if not rig.ancestor[k, b]:
+                    continue
+                M[a, b] += m * (Jv[0, a] * Jv[0, b] + Jv[1, a] * Jv[1, b] + Jv[2, a] * Jv[2, b]) \
+                    + Jw[0, a] * IJ[0, b] + Jw[1, a] * IJ[1, b] + Jw[2, a] * IJ[2, b]
 
 
 @njit(cache=True)
@@ -701,31 +845,33 @@ def rig_dynamics(rig, q, qd, M, h):
     ax = np.empty((n, 3))
     org = np.empty((n, 3))
     rig_links(rig, q, qd, R, p, w, v, alb, ab, ax, org)
-    M[:, :] = 0.0
-    h[:] = 0.0
-    g = rig.gravity_m_per_s2
-    Jv = np.zeros((3, n))
-    Jw = np.zeros((3, n))
-    for k in range(n):
-        m = rig.link_mass_kg[k]
-        c = p[k] + R[k] @ rig.link_com_m[k]
-        Iw = R[k] @ rig.link_inertia_kg_m2[k] @ R[k].T
-        Jv[:, :] = 0.0
-        Jw[:, :] = 0.0
-        for j in range(n):
-            if not rig.ancestor[k, j]:
-                continue
-            if rig.jtype[j] == 0:
-                Jv[:, j] = _cross(ax[j], c - org[j])
-                Jw[:, j] = ax[j]
-            else:
-                Jv[:, j] = ax[j]
-        rc = c - p[k]
-        ac = ab[k] + _cross(alb[k], rc) + _cross(w[k], _cross(w[k], rc))
-        f = m * (ac - g)
-        tau = Iw @ alb[k] + _cross(w[k], Iw @ w[k])
-        M += m * (Jv.T @ Jv) + Jw.T @ (Iw @ Jw)
-        h += Jv.T @ f + Jw.T @ tau
+    rig_dynamics_from_links(rig, q, qd, R, p, w, v, alb, ab, ax, org, M, h)
+
+
+@njit(cache=True)
+def rig_body_states_from_links(rig, R, p, w, v, R_out, p_out, v_out, w_out):
+    """:func:`rig_body_states` from the link arrays of :func:`rig_links`."""
+    for b in range(rig.body_link.shape[0]):
+        k = rig.body_link[b]
+        if k < 0:
+            continue
+        Rk = R[k]
+        for i in range(3):
+            for j in range(3):
+                R_out[b, i, j] = Rk[i, 0] * rig.R_link_body[b, 0, j] + Rk[i, 1] * rig.R_link_body[b, 1, j] \
+                    + Rk[i, 2] * rig.R_link_body[b, 2, j]
+        for i in range(3):
+            p_out[b, i] = p[k, i] + Rk[i, 0] * rig.p_link_body_m[b, 0] + Rk[i, 1] * rig.p_link_body_m[b, 1] \
+                + Rk[i, 2] * rig.p_link_body_m[b, 2]
+        r0 = p_out[b, 0] - p[k, 0]
+        r1 = p_out[b, 1] - p[k, 1]
+        r2 = p_out[b, 2] - p[k, 2]
+        w_out[b, 0] = w[k, 0]
+        w_out[b, 1] = w[k, 1]
+        w_out[b, 2] = w[k, 2]
+        v_out[b, 0] = v[k, 0] + w[k, 1] * r2 - w[k, 2] * r1
+        v_out[b, 1] = v[k, 1] + w[k, 2] * r0 - w[k, 0] * r2
+        v_out[b, 2] = v[k, 2] + w[k, 0] * r1 - w[k, 1] * r0
 
 
 @njit(cache=True)
@@ -751,15 +897,30 @@ def rig_body_states(rig, q, qd, R_out, p_out, v_out, w_out):
     ax = np.empty((n, 3))
     org = np.empty((n, 3))
     rig_links(rig, q, qd, R, p, w, v, alb, ab, ax, org)
+    rig_body_states_from_links(rig, R, p, w, v, R_out, p_out, v_out, w_out)
+
+
+@njit(cache=True)
+def rig_project_wrench_from_links(rig, ax, org, F_body, M_body, p_body, Q):
+    """:func:`rig_project_wrench` from the joint axes and origins of :func:`rig_links`."""
+    n = ax.shape[0]
     for b in range(rig.body_link.shape[0]):
         k = rig.body_link[b]
         if k < 0:
             continue
-        R_out[b] = R[k] @ rig.R_link_body[b]
-        pb = p[k] + R[k] @ rig.p_link_body_m[b]
-        p_out[b] = pb
-        w_out[b] = w[k]
-        v_out[b] = v[k] + _cross(w[k], pb - p[k])
+        for j in range(n):
+            if not rig.ancestor[k, j]:
+                continue
+            if rig.jtype[j] == 0:
+                d0 = p_body[b, 0] - org[j, 0]
+                d1 = p_body[b, 1] - org[j, 1]
+                d2 = p_body[b, 2] - org[j, 2]
+                m0 = M_body[b, 0] + d1 * F_body[b, 2] - d2 * F_body[b, 1]
+                m1 = M_body[b, 1] + d2 * F_body[b, 0] - d0 * F_body[b, 2]
+                m2 = M_body[b, 2] + d0 * F_body[b, 1] - d1 * F_body[b, 0]
+                Q[j] += ax[j, 0] * m0 + ax[j, 1] * m1 + ax[j, 2] * m2
+            else:
+                Q[j] += ax[j, 0] * F_body[b, 0] + ax[j, 1] * F_body[b, 1] + ax[j, 2] * F_body[b, 2]
 
 
 @njit(cache=True)
@@ -784,21 +945,8 @@ def rig_project_wrench(rig, q, F_body, M_body, p_body, Q):
     ab = np.empty((n, 3))
     ax = np.empty((n, 3))
     org = np.empty((n, 3))
-    zero = np.zeros(n)
-    rig_links(rig, q, zero, R, p, w, v, alb, ab, ax, org)
-    for b in range(rig.body_link.shape[0]):
-        k = rig.body_link[b]
-        if k < 0:
-            continue
-        for j in range(n):
-            if not rig.ancestor[k, j]:
-                continue
-            u = ax[j]
-            if rig.jtype[j] == 0:
-                mo = M_body[b] + _cross(p_body[b] - org[j], F_body[b])
-                Q[j] += u[0] * mo[0] + u[1] * mo[1] + u[2] * mo[2]
-            else:
-                Q[j] += u[0] * F_body[b, 0] + u[1] * F_body[b, 1] + u[2] * F_body[b, 2]
+    rig_links(rig, q, np.zeros(n), R, p, w, v, alb, ab, ax, org)
+    rig_project_wrench_from_links(rig, ax, org, F_body, M_body, p_body, Q)
 
 
 @njit(cache=True)
@@ -851,6 +999,41 @@ def actuator_update(rig, cmd, act_state, dt_s):
         y = cmd[j] + (y_old - cmd[j]) * e
         act_state[j, 0] = y
         act_state[j, 1] = wb * (cmd[j] - y)
+
+
+@njit(cache=True)
+def actuator_split_forces(rig, mode, q, qd, act_state, Q_actuator, Q_losses, load_out):
+    """Actuator outputs and joint losses (damping, friction, end stops) separately.
+
+    Parameters
+    ----------
+    rig : RigModel
+    mode : (7,) int64, ``MODE_*`` per channel
+    q, qd : (7,) float64
+    act_state : (7, 2) float64, lagged output and rate
+    Q_actuator : (7,) float64, out, actuator output along each coordinate, N or N m
+    Q_losses : (7,) float64, out, damping, friction and end-stop forces, N or N m
+    load_out : (7,) float64, out, actuator output (load cell), N or N m
+    """
+    for j in range(q.shape[0]):
+        f_act = 0.0
+        if mode[j] == 1:
+            f_act = act_state[j, 0]
+        elif mode[j] == 2:
+            f_act = rig.servo_stiffness[j] * (act_state[j, 0] - q[j]) + rig.servo_damping[j] * (act_state[j, 1] - qd[j])
+        lim = rig.load_limit[j]
+        if f_act > lim:
+            f_act = lim
+        elif f_act < -lim:
+            f_act = -lim
+        load_out[j] = f_act
+        Q_actuator[j] = f_act
+        f = -rig.damping[j] * qd[j] - rig.friction[j] * np.tanh(qd[j] / rig.friction_velocity[j])
+        if q[j] > rig.travel_max[j]:
+            f -= rig.stop_stiffness[j] * (q[j] - rig.travel_max[j]) + rig.stop_damping[j] * qd[j]
+        elif q[j] < rig.travel_min[j]:
+            f -= rig.stop_stiffness[j] * (q[j] - rig.travel_min[j]) + rig.stop_damping[j] * qd[j]
+        Q_losses[j] = f
 
 
 @njit(cache=True)
