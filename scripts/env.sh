@@ -12,6 +12,10 @@ case ":$PATH:" in *":$VIRTUAL_ENV/bin:"*) ;; *) export PATH="$VIRTUAL_ENV/bin:$P
 # The venv is the ament prefix of the ROS 2 wheels; the install space overlays it.
 case ":${AMENT_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *) export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;; esac
 case ":${CMAKE_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *) export CMAKE_PREFIX_PATH="$VIRTUAL_ENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}" ;; esac
+# colcon's setup scripts read unset variables: allow that even under `set -u`.
+case $- in *u*) _kneesim_nounset=1; set +u ;; *) _kneesim_nounset= ;; esac
 COLCON_CURRENT_PREFIX="$_kneesim_root/install" . "$_kneesim_root/install/setup.sh"
+[ -n "$_kneesim_nounset" ] && set -u
+unset _kneesim_nounset
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 unset _kneesim_root
