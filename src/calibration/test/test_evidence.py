@@ -20,7 +20,7 @@ from calibration.core.study import load_study, resolve_specimen, run_calibration
 
 pytestmark = [pytest.mark.slow]  # about 40 model evaluations
 
-TRUE = {"sMCL.linear_stiffness": 3080.0, "LCL.reference_strain": 0.08}
+TRUE = {"ligaments.sMCL.linear_stiffness_n_per_strain": 3080.0, "ligaments.LCL.reference_strain": 0.08}
 NOISE_RAD = math.radians(0.2)
 
 
@@ -36,9 +36,9 @@ def test_calibration_recovers_a_known_specimens_envelope(tmp_path):
               "annealing": {"seed": 11, "phases": [{"name": "I", "T0": 0.02, "rt": 0.5, "ns": 2, "nt": 2,
                                                      "neps": 2, "eps": 1e-3, "max_evals": 40}],
                             "variables": [
-                                {"name": "sMCL.linear_stiffness", "initial": 2200.0, "lower": 880.0, "upper": 3520.0,
+                                {"name": "ligaments.sMCL.linear_stiffness_n_per_strain", "initial": 2200.0, "lower": 880.0, "upper": 3520.0,
                                  "phases": ["I"]},
-                                {"name": "LCL.reference_strain", "initial": 0.06, "lower": 0.02, "upper": 0.1,
+                                {"name": "ligaments.LCL.reference_strain", "initial": 0.06, "lower": 0.02, "upper": 0.1,
                                  "phases": ["I"]}]}}
     (tmp_path / "cal.yaml").write_text(yaml.safe_dump(config))
     study = load_study(tmp_path / "cal.yaml")

@@ -60,7 +60,7 @@ def test_calibrate_action_returns_a_result_and_can_be_canceled(launch, graph, tm
 
     experiment = tmp_path / "experiment.csv"
     curves = evaluate_curves(resolve_specimen("ps_tka"), resolve_protocol(DATA / "tiny_ie.yaml"),
-                             {"sMCL.linear_stiffness": 3000.0, "LCL.reference_strain": 0.08},
+                             {"ligaments.sMCL.linear_stiffness_n_per_strain": 3000.0, "ligaments.LCL.reference_strain": 0.08},
                              representation="spring", source="experiment")
     write_curves_csv(experiment, curves)
     node = launch("calibration", "calibrate_node", "--ros-args", "-p", "workers:=1")
@@ -76,7 +76,7 @@ def test_calibrate_action_returns_a_result_and_can_be_canceled(launch, graph, tm
     result = res_fut.result().result
     assert result.success, result.message
     assert result.status in (0, 1) and result.nfev == 5
-    assert list(result.names) == ["sMCL.linear_stiffness", "LCL.reference_strain"]
+    assert list(result.names) == ["ligaments.sMCL.linear_stiffness_n_per_strain", "ligaments.LCL.reference_strain"]
     assert feedback and feedback[-1].best_cost >= result.cost  # the last temperature may be cut by max_evals
     assert Path(result.specimen_path, "specimen.yaml").is_file()
 

@@ -21,7 +21,7 @@ def test_bundled_dual_phase_config_has_the_16_variables_and_literature_bounds():
     for v in study.annealing.variables:
         if v.name.endswith("reference_strain"):
             assert (v.lower, v.upper) == pytest.approx((v.initial - 0.04, v.initial + 0.04))
-        elif v.name.endswith("linear_stiffness"):
+        elif v.name.endswith("linear_stiffness_n_per_strain"):
             assert (v.lower, v.upper) == pytest.approx((0.4 * v.initial, 1.6 * v.initial))
         else:
             assert (v.lower, v.upper) == (-0.003, 0.003)
@@ -34,7 +34,7 @@ def test_bundled_dual_phase_config_has_the_16_variables_and_literature_bounds():
     (lambda r: r.update(protocol="no_such_protocol"), "protocol: no bundled protocol"),
     (lambda r: r["cost"].update(tests=["vv_torque"]), "cost.tests: 'vv_torque' is not a test"),
     (lambda r: r["cost"].update(norm="max"), "cost.norm"),
-    (lambda r: r["annealing"]["variables"][0].update(name="ALC.colour"), "('ALC.colour'): name must be"),
+    (lambda r: r["annealing"]["variables"][0].update(name="ligaments.ALC.colour"), "('ligaments.ALC.colour'): name must be"),
     (lambda r: r.update(representation={"I": "rope"}), "representation.I"),
     (lambda r: r.update(extra=1), "unknown key(s) ['extra']"),
 ])
@@ -48,8 +48,8 @@ def test_config_errors_name_the_field(change, text):
 
 def test_calibrated_specimen_file_loads_back_with_the_new_values(tmp_path):
     study = load_study("tka_dual_phase")
-    values = {"sMCL.linear_stiffness": 3000.0, "LCL_middle.reference_strain": 0.075,
-              "LCL.femoral_offset_superior_m": 0.002}
+    values = {"ligaments.sMCL.linear_stiffness_n_per_strain": 3000.0, "ligaments.LCL_middle.reference_strain": 0.075,
+              "ligaments.LCL.femur_shift_anatomical_m.superior": 0.002}
     out = write_calibrated_specimen(study.specimen_dir, values, tmp_path / "spec")
     base, new = load_specimen(study.specimen_dir), load_specimen(out)
     assert sum(lg.linear_stiffness_n_per_strain for lg in new.ligaments if lg.bundle == "sMCL") == pytest.approx(3000.0)

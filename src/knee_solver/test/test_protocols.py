@@ -63,8 +63,9 @@ def test_protocol_round_trips_through_its_dict_form():
 
 
 def test_bundle_stiffness_is_split_in_proportion_and_strain_set_on_every_member(ps_tka):
-    s = P.apply_overrides(ps_tka, {"sMCL.linear_stiffness": 3300.0, "LCL.reference_strain": 0.07,
-                                   "ALC": {"linear_stiffness": 2000.0}})
+    s = P.apply_overrides(ps_tka, {"ligaments.sMCL.linear_stiffness_n_per_strain": 3300.0,
+                                   "ligaments.LCL.reference_strain": 0.07,
+                                   "ligaments": {"ALC": {"linear_stiffness_n_per_strain": 2000.0}}})
     smcl = [lg for lg in s.ligaments if lg.bundle == "sMCL"]
     assert sum(lg.linear_stiffness_n_per_strain for lg in smcl) == pytest.approx(3300.0)
     assert all(lg.linear_stiffness_n_per_strain == pytest.approx(1100.0) for lg in smcl)
@@ -72,11 +73,13 @@ def test_bundle_stiffness_is_split_in_proportion_and_strain_set_on_every_member(
     assert s.ligament("ALC").linear_stiffness_n_per_strain == 2000.0
     # untouched ligaments are the same objects' values
     assert s.ligament("PFL") == ps_tka.ligament("PFL")
+    assert P.apply_overrides(ps_tka, {}) is ps_tka
 
 
-def test_attachment_offset_moves_only_the_femoral_end_along_the_anatomical_axis(ps_tka):
+def test_attachment_shift_moves_only_the_femoral_end_along_the_anatomical_axis(ps_tka):
     frames = kin.anatomical_frames_from_specimen(ps_tka)
-    s = P.apply_overrides(ps_tka, {"LCL.femoral_offset_superior_m": 0.002, "sMCL_middle.femoral_offset_medial_m": 0.001})
+    s = P.apply_overrides(ps_tka, {"ligaments.LCL.femur_shift_anatomical_m.superior": 0.002,
+                                   "ligaments.sMCL_middle.femur_shift_anatomical_m.medial": 0.001})
     for name in ("LCL_anterior", "LCL_middle", "LCL_posterior"):
         a, b = ps_tka.ligament(name), s.ligament(name)
         assert np.allclose(b.origin_m - a.origin_m, 0.002 * frames.T_femur_anat[:3, 2])
@@ -86,19 +89,92 @@ def test_attachment_offset_moves_only_the_femoral_end_along_the_anatomical_axis(
     assert np.linalg.norm(d) == pytest.approx(0.001)
 
 
+def test_strain_delta_slack_change_scale_and_specimen_axis_shift_compose_in_the_stated_order(ps_tka):
+    """Within one target: absolute strain, then delta, then slack change; stiffness absolute, then scale."""
+    lcl = ps_tka.ligament("LCL_middle")
+    L = float(np.mean(lcl.reference_length_m))
+    s = P.apply_overrides(ps_tka, {"ligaments": {"LCL_middle": {
+        "reference_strain": 0.05, "reference_strain_delta": 0.01, "slack_length_delta_m": -0.001,
+        "linear_stiffness_n_per_strain": 500.0, "stiffness_scale": 1.5,
+        "tibia_shift_m": [0.001, -0.002, 0.0005]}}})
+    b = s.ligament("LCL_middle")
+    assert L / (1 + b.reference_strain) == pytest.approx(L / 1.06 - 0.001, rel=1e-12)
+    assert b.linear_stiffness_n_per_strain == pytest.approx(750.0, rel=1e-15)
+    np.testing.assert_allclose(b.insertion_m - lcl.insertion_m, [[0.001, -0.002, 0.0005]], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(b.origin_m, lcl.origin_m)
+
+
+def test_component_rotation_is_rigid_about_its_centre_and_leaves_bones_and_ligaments(ps_tka):
+    """Patellar component: a 5 deg tilt and 1 mm medial shift move every vertex rigidly (distances kept),
+    the volume centre by exactly the shift, along the patella's side-aware medial axis."""
+    ov = {"components.patellar_component.rotate_anatomical_rad.tilt": math.radians(5.0),
+          "components.patellar_component.shift_anatomical_m.medial": 0.001}
+    s = P.apply_overrides(ps_tka, ov)
+    a = np.asarray(ps_tka.components["patellar_component"].mesh.vertices)
+    b = np.asarray(s.components["patellar_component"].mesh.vertices)
+    i, j = np.arange(0, len(a), 7), np.arange(3, len(a), 7)[: len(np.arange(0, len(a), 7))]
+    i = i[: len(j)]
+    np.testing.assert_allclose(np.linalg.norm(b[i] - b[j], axis=1), np.linalg.norm(a[i] - a[j], axis=1), atol=1e-12)
+    frames = kin.anatomical_frames_from_specimen(ps_tka)
+    medial = kin.side_sign(ps_tka.side) * frames.T_patella_anat[:3, 1]
+    c0 = ps_tka.components["patellar_component"].mesh.center_mass
+    c1 = s.components["patellar_component"].mesh.center_mass
+    np.testing.assert_allclose(c1 - c0, 0.001 * medial, atol=1e-9)
+    T = P.component_transforms(ps_tka, ov)["patellar_component"]
+    angle = math.acos((np.trace(T[:3, :3]) - 1.0) / 2.0)
+    assert angle == pytest.approx(math.radians(5.0), rel=1e-12)
+    # rotation axis is the patellar I-S axis; lateral tilt of a right knee turns x toward -y: R about z by -5 deg
+    axis = np.array([T[2, 1] - T[1, 2], T[0, 2] - T[2, 0], T[1, 0] - T[0, 1]]) / (2 * math.sin(angle))
+    np.testing.assert_allclose(axis, -kin.side_sign(ps_tka.side) * frames.T_patella_anat[:3, 2], atol=1e-12)
+    assert s.ligaments == ps_tka.ligaments and s.bodies is ps_tka.bodies
+    assert s.components["femoral_component"] is ps_tka.components["femoral_component"]
+
+
 @pytest.mark.parametrize("overrides, text", [
-    ({"XYZ.reference_strain": 0.1}, "unknown ligament or bundle 'XYZ'"),
-    ({"LCL.color": 1.0}, "LCL.color: unknown parameter"),
-    ({"LCL.linear_stiffness": -5.0}, "must be > 0"),
-    ({"LCL.reference_strain": float("nan")}, "finite"),
-    ({"PT.femoral_offset_anterior_m": 0.001}, "not attached to the femur"),
-    ({"nodot": 1.0}, "'<ligament or bundle>.<parameter>'"),
+    ({"ligaments.XYZ.reference_strain": 0.1}, "overrides.ligaments.XYZ: unknown ligament or bundle 'XYZ'"),
+    ({"ligaments.LCL.color": 1.0}, "overrides.ligaments.LCL.color: unknown parameter"),
+    ({"ligaments.LCL.linear_stiffness_n_per_strain": -5.0}, "linear_stiffness_n_per_strain: must be > 0"),
+    ({"ligaments.LCL.stiffness_scale": -1.0}, "ligaments.LCL.stiffness_scale: linear stiffness must stay > 0"),
+    ({"ligaments.LCL.reference_strain": float("nan")}, "ligaments.LCL.reference_strain: expected a finite"),
+    ({"ligaments.LCL.stiffness_scale": "big"}, "ligaments.LCL.stiffness_scale: expected a finite number"),
+    ({"ligaments.PT.femur_shift_anatomical_m.anterior": 0.001}, "not attached to the femur"),
+    ({"ligaments.LCL.tibia_shift_anatomical_m.lateral": 0.001}, "ligaments.LCL.tibia_shift_anatomical_m: expected"),
+    ({"ligaments.LCL.tibia_shift_m": [0.0, 1.0]}, "ligaments.LCL.tibia_shift_m: expected a list of 3"),
+    ({"nodot": 1.0}, "overrides: unknown section(s) ['nodot']"),
+    ({"components.patellar_component.rotate_anatomical_rad.internal": 0.1},
+     "components.patellar_component.rotate_anatomical_rad: expected a mapping of some of ['flexion', 'spin', 'tilt']"),
+    ({"components.kneecap.shift_m": [0, 0, 0]}, "overrides.components.kneecap: specimen 'ps_tka' has no component"),
 ])
-def test_override_errors_name_the_key(ps_tka, overrides, text):
-    with pytest.raises(ValueError, match=text.replace("(", r"\(").replace(")", r"\)").replace(".", r"\.")):
+def test_override_errors_name_the_field(ps_tka, overrides, text):
+    with pytest.raises(P.OverrideError) as err:
         P.apply_overrides(ps_tka, overrides)
+    assert text in str(err.value)
 
 
+@pytest.mark.parametrize("key, ok", [
+    ("ligaments.LCL.reference_strain", True), ("ligaments.LCL.femur_shift_anatomical_m.superior", True),
+    ("ligaments.LCL.linear_stiffness", False), ("LCL.reference_strain", False),
+    ("components.patellar_component.rotate_anatomical_rad.tilt", True), ("components.x.colour", False),
+])
+def test_flat_override_keys_are_checked_without_a_specimen(key, ok):
+    if ok:
+        P.check_override_key(key)
+    else:
+        with pytest.raises(P.OverrideError, match=key.replace(".", r"\.")):
+            P.check_override_key(key)
+
+
+def test_protocols_resolve_inline_by_path_and_by_bundled_name():
+    inline = P.resolve_protocol(_raw(), field_name="protocol.laxity")
+    assert inline.source == "protocol.laxity (inline)"
+    by_name = P.resolve_protocol("natural_ap_ie")
+    by_path = P.resolve_protocol(PROTOCOLS / "natural_ap_ie.yaml")
+    assert by_name.to_dict() == by_path.to_dict()
+    with pytest.raises(P.LaxityProtocolError, match="protocol.laxity: no bundled protocol 'nope'"):
+        P.resolve_protocol("nope", field_name="protocol.laxity")
+
+
+@pytest.mark.slow
 def test_short_ie_run_on_ps_tka_rotates_with_the_torque_and_restores_the_unloaded_state(ps_tka):
     """+/-5 N m at 30 deg: internal torque gives internal rotation, external external; the zero
     step is the unloaded state itself; the flexion hold keeps the angle within 1 deg."""

@@ -17,7 +17,8 @@ def analytic(**proto):
 
 
 def run(proto, overrides, runner=None, **kw):
-    req = parse_request(specimen="", protocol=json.dumps(proto), overrides=json.dumps(overrides), **kw)
+    kw.setdefault("specimen", "" if proto.get("type") in ("analytic", "nope") else "natural")
+    req = parse_request(protocol=json.dumps(proto), overrides=json.dumps(overrides), **kw)
     return (runner or TrialRunner()).run(req)
 
 
@@ -41,7 +42,11 @@ def test_analytic_trial_returns_named_outputs_and_the_revision_of_this_module():
     (analytic(), {}, "overrides_yaml.inputs"),
     (analytic(), {"inputs": {"a": "x"}}, "overrides_yaml.inputs.a"),
     (analytic(colour=1), {"inputs": {"a": 1.0}}, "unknown key(s) ['colour']"),
-    (analytic(), {"components": {}}, "overrides_yaml: unsupported key(s) ['components']"),
+    (analytic(), {"muscles": {}}, "overrides_yaml: unsupported key(s) ['muscles']"),
+    ({"type": "laxity", "laxity": "no_such_protocol"}, {}, "protocol.laxity: no bundled protocol 'no_such_protocol'"),
+    ({"type": "laxity", "laxity": {"format": "kneesim-laxity/1", "name": "x", "flexion_deg": [0], "tests": []}}, {},
+     "protocol.laxity (inline): tests"),
+    ({"type": "laxity"}, {}, "protocol.laxity: required"),
 ])
 def test_bad_input_is_a_status_naming_the_field_never_an_exception(proto, overrides, field):
     runner = TrialRunner()
@@ -77,10 +82,10 @@ def natural():
 
 
 def test_overrides_change_exactly_the_named_ligament_fields(natural):
-    from knee_solver.core.trials import _anatomical_axes_world
+    from knee_solver.core import kinematics as kin
 
     ov = {"ligaments": {"PCAP": {"reference_strain_delta": 0.01, "stiffness_scale": 2.0},
-                        "LCL": {"origin_shift_anatomical_m": {"anterior": 0.001, "superior": -0.002}},
+                        "LCL": {"femur_shift_anatomical_m": {"anterior": 0.001, "superior": -0.002}},
                         "PT": {"slack_length_delta_m": 0.01}}}
     s2 = apply_overrides(natural, ov)
     for name in ("PCAP_medial", "PCAP_lateral"):  # a bundle name applies to every member
@@ -88,8 +93,8 @@ def test_overrides_change_exactly_the_named_ligament_fields(natural):
         assert b.reference_strain == pytest.approx(a.reference_strain + 0.01, abs=1e-15)
         assert b.linear_stiffness_n_per_strain == 2.0 * a.linear_stiffness_n_per_strain
     moved = s2.ligament("LCL").origin_m - natural.ligament("LCL").origin_m
-    axes = _anatomical_axes_world(natural)["femur"]
-    np.testing.assert_allclose(moved, np.tile(0.001 * axes[0] - 0.002 * axes[1], (moved.shape[0], 1)), atol=1e-15)
+    T = kin.anatomical_frames_from_specimen(natural).T_femur_anat
+    np.testing.assert_allclose(moved, np.tile(0.001 * T[:3, 0] - 0.002 * T[:3, 2], (moved.shape[0], 1)), atol=1e-15)
     assert np.linalg.norm(moved[0]) == pytest.approx(math.sqrt(0.001 ** 2 + 0.002 ** 2), rel=1e-12)
     np.testing.assert_array_equal(s2.ligament("LCL").insertion_m, natural.ligament("LCL").insertion_m)
     pt0, pt1 = natural.ligament("PT"), s2.ligament("PT")
@@ -105,12 +110,50 @@ def test_overrides_change_exactly_the_named_ligament_fields(natural):
 
 
 def test_override_errors_name_the_field(natural):
-    with pytest.raises(TrialError, match=r"overrides_yaml.ligaments.XYZ: no ligament or bundle"):
+    with pytest.raises(TrialError, match=r"overrides_yaml.ligaments.XYZ: unknown ligament or bundle"):
         apply_overrides(natural, {"ligaments": {"XYZ": {"stiffness_scale": 1.0}}})
-    with pytest.raises(TrialError, match=r"ligaments.LCL.stiffness_scale: must be a finite number"):
+    with pytest.raises(TrialError, match=r"overrides_yaml.ligaments.LCL.stiffness_scale: expected a finite number"):
         apply_overrides(natural, {"ligaments": {"LCL": {"stiffness_scale": "big"}}})
     with pytest.raises(TrialError, match=r"linear stiffness must stay > 0"):
         apply_overrides(natural, {"ligaments": {"LCL": {"stiffness_scale": -1.0}}})
+    with pytest.raises(TrialError, match=r"overrides_yaml.components.patellar_component: specimen 'natural' has no"):
+        apply_overrides(natural, {"components": {"patellar_component": {"shift_m": [0.0, 0.0, 0.001]}}})
+
+
+def test_laxity_trial_runs_the_resolved_protocol_through_run_laxity_and_names_its_outputs(monkeypatch):
+    """The trial's laxity protocol is protocols.run_laxity's: the resolved protocol (bundled name here) is
+    what it receives, each curve becomes ``<test>_<deg>deg_<unit>``, a non-converged step is ``diverged``."""
+    from knee_solver.core import trials as T
+    from knee_solver.core.protocols import LaxityCurveResult, resolve_protocol
+
+    seen = {}
+
+    def fake_run(model, protocol, progress):
+        seen["protocol"], seen["model"] = protocol, model
+        out = []
+        for a in protocol.flexion_rad:
+            for t in protocol.tests:
+                n = t.loads.size
+                conv = np.ones(n, dtype=bool) if not seen.get("fail") else np.zeros(n, dtype=bool)
+                out.append(LaxityCurveResult(t.name, t.load_kind, a, a, t.loads.copy(), 1e-3 * t.loads, conv,
+                                             np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.int64)))
+        return out
+
+    monkeypatch.setattr(T._Context, "run_laxity", staticmethod(fake_run))
+    monkeypatch.setattr(T.TrialRunner, "_model", lambda self, req, options, gravity=True: ("model", gravity))
+    o = run({"type": "laxity", "laxity": "natural_ap_ie"}, {})
+    assert o.status == "ok", o.message
+    ref = resolve_protocol("natural_ap_ie")
+    assert seen["protocol"].to_dict() == ref.to_dict() and seen["model"] == ("model", ref.gravity)
+    names = {f"{t.name}_{d:g}deg_{'m' if t.load_kind == 'ap_force' else 'rad'}"
+             for t in ref.tests for d in np.degrees(ref.flexion_rad).round(6)}
+    assert set(o.output_names) == names
+    for t in ref.tests:
+        np.testing.assert_array_equal(o.as_dict()[f"{t.name}_0deg_{'m' if t.load_kind == 'ap_force' else 'rad'}"],
+                                      1e-3 * t.loads)
+    seen["fail"] = True
+    o = run({"type": "laxity", "laxity": "natural_ap_ie"}, {})
+    assert o.status == "diverged" and "did not converge" in o.message
 
 
 @pytest.mark.slow
@@ -118,7 +161,9 @@ def test_laxity_trial_reuses_the_built_model_and_a_stiffer_acl_reduces_anterior_
     """Invariant: stiffening the ACL (which resists anterior tibial translation at extension) cannot
     increase the anterior translation under an anterior load; the contact model is built once."""
     runner = TrialRunner()
-    proto = {"type": "laxity", "flexion_deg": [0.0], "loads": {"ap_n": [134.0]}, "compression_n": 50.0}
+    proto = {"type": "laxity", "laxity": {"format": "kneesim-laxity/1", "name": "ap", "flexion_deg": [0.0],
+                                          "compression_n": 50.0,
+                                          "tests": [{"name": "ap", "load_kind": "ap_force", "loads": [134.0]}]}}
 
     def ap(overrides):
         o = runner.run(parse_request(specimen="natural", protocol=proto, overrides=overrides))

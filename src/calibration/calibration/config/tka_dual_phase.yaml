@@ -8,7 +8,7 @@
 # calibration's ranges, A3); femoral attachments +/-3 mm along the femoral
 # I-S and A-P axes (our choice: about the footprint radius of LCL and sMCL
 # origins, i.e. the digitizing uncertainty of an attachment centre).
-# A bundle's linear_stiffness is the bundle total, split over its
+# A bundle's linear_stiffness_n_per_strain is the bundle total, split over its
 # anterior/middle/posterior ligaments in proportion.
 #
 # Cost: sum of |model - experiment| I-E rotation (rad) over internal and
@@ -36,19 +36,19 @@ annealing:
     - {name: I, T0: 0.5, rt: 0.5, ns: 2, nt: 2, neps: 2, eps: 1.0e-3, max_evals: 400}
     - {name: II, T0: 0.1, rt: 0.5, ns: 2, nt: 1, neps: 2, eps: 1.0e-3, max_evals: 100}
   variables:
-    - {name: ALC.reference_strain, initial: 0.064, lower: 0.024, upper: 0.104, phases: [I, II]}
-    - {name: ALC.linear_stiffness, initial: 2500.0, lower: 1000.0, upper: 4000.0, phases: [I]}
-    - {name: PFL.reference_strain, initial: -0.01, lower: -0.05, upper: 0.03, phases: [I, II]}
-    - {name: PFL.linear_stiffness, initial: 3000.0, lower: 1200.0, upper: 4800.0, phases: [I]}
-    - {name: LCL_anterior.reference_strain, initial: 0.06, lower: 0.02, upper: 0.1, phases: [I, II]}
-    - {name: LCL_middle.reference_strain, initial: 0.06, lower: 0.02, upper: 0.1, phases: [I, II]}
-    - {name: LCL_posterior.reference_strain, initial: 0.06, lower: 0.02, upper: 0.1, phases: [I, II]}
-    - {name: sMCL_anterior.reference_strain, initial: 0.03, lower: -0.01, upper: 0.07, phases: [I, II]}
-    - {name: sMCL_middle.reference_strain, initial: 0.03, lower: -0.01, upper: 0.07, phases: [I, II]}
-    - {name: sMCL_posterior.reference_strain, initial: 0.03, lower: -0.01, upper: 0.07, phases: [I, II]}
-    - {name: LCL.linear_stiffness, initial: 1800.0, lower: 720.0, upper: 2880.0, phases: [I]}
-    - {name: sMCL.linear_stiffness, initial: 2200.0, lower: 880.0, upper: 3520.0, phases: [I]}
-    - {name: LCL.femoral_offset_superior_m, initial: 0.0, lower: -0.003, upper: 0.003, phases: [I]}
-    - {name: LCL.femoral_offset_anterior_m, initial: 0.0, lower: -0.003, upper: 0.003, phases: [I]}
-    - {name: sMCL.femoral_offset_superior_m, initial: 0.0, lower: -0.003, upper: 0.003, phases: [I]}
-    - {name: sMCL.femoral_offset_anterior_m, initial: 0.0, lower: -0.003, upper: 0.003, phases: [I]}
+    - {name: ligaments.ALC.reference_strain, initial: 0.064, lower: 0.024, upper: 0.104, phases: [I, II]}
+    - {name: ligaments.ALC.linear_stiffness_n_per_strain, initial: 2500.0, lower: 1000.0, upper: 4000.0, phases: [I]}
+    - {name: ligaments.PFL.reference_strain, initial: -0.01, lower: -0.05, upper: 0.03, phases: [I, II]}
+    - {name: ligaments.PFL.linear_stiffness_n_per_strain, initial: 3000.0, lower: 1200.0, upper: 4800.0, phases: [I]}
+    - {name: ligaments.LCL_anterior.reference_strain, initial: 0.06, lower: 0.02, upper: 0.1, phases: [I, II]}
+    - {name: ligaments.LCL_middle.reference_strain, initial: 0.06, lower: 0.02, upper: 0.1, phases: [I, II]}
+    - {name: ligaments.LCL_posterior.reference_strain, initial: 0.06, lower: 0.02, upper: 0.1, phases: [I, II]}
+    - {name: ligaments.sMCL_anterior.reference_strain, initial: 0.03, lower: -0.01, upper: 0.07, phases: [I, II]}
+    - {name: ligaments.sMCL_middle.reference_strain, initial: 0.03, lower: -0.01, upper: 0.07, phases: [I, II]}
+    - {name: ligaments.sMCL_posterior.reference_strain, initial: 0.03, lower: -0.01, upper: 0.07, phases: [I, II]}
+    - {name: ligaments.LCL.linear_stiffness_n_per_strain, initial: 1800.0, lower: 720.0, upper: 2880.0, phases: [I]}
+    - {name: ligaments.sMCL.linear_stiffness_n_per_strain, initial: 2200.0, lower: 880.0, upper: 3520.0, phases: [I]}
+    - {name: ligaments.LCL.femur_shift_anatomical_m.superior, initial: 0.0, lower: -0.003, upper: 0.003, phases: [I]}
+    - {name: ligaments.LCL.femur_shift_anatomical_m.anterior, initial: 0.0, lower: -0.003, upper: 0.003, phases: [I]}
+    - {name: ligaments.sMCL.femur_shift_anatomical_m.superior, initial: 0.0, lower: -0.003, upper: 0.003, phases: [I]}
+    - {name: ligaments.sMCL.femur_shift_anatomical_m.anterior, initial: 0.0, lower: -0.003, upper: 0.003, phases: [I]}

@@ -56,7 +56,7 @@ def laxity_main(argv: list[str] | None = None) -> int:
                     help="ligament representation (own: each bundle's own)")
     ap.add_argument("--source", default="model", help="value of the CSV's source column")
     ap.add_argument("--set", action="append", default=[], metavar="TARGET.PARAM=VALUE",
-                    help="ligament override, e.g. sMCL_anterior.reference_strain=0.05 (SI)")
+                    help="ligament override, e.g. ligaments.sMCL_anterior.reference_strain=0.05 (SI)")
     args = ap.parse_args(argv)
     from .cost import evaluate_curves
     from .curves import write_curves_csv

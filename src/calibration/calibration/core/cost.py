@@ -1,6 +1,6 @@
 """Calibration cost: laxity curves of a specimen with overridden ligaments vs measured curves.
 
-The cost of a set of variable values (``{"<ligament or bundle>.<parameter>": value}``,
+The cost of a set of variable values (``{"ligaments.<ligament or bundle>.<parameter>": value}``,
 see ``knee_solver.core.protocols.apply_overrides``) is computed by
 
 1. applying the values to the base specimen;

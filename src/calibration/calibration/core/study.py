@@ -12,7 +12,8 @@ Config (YAML, ``kneesim-calibration/1``; see ``config/tka_dual_phase.yaml``)::
              dkb_ligaments: [sMCL_anterior, ...]}
     annealing: {seed: ..., variables: [...], phases: [...]}   # calibrate.parse_config form
 
-Variable names are override keys of ``knee_solver.core.protocols.apply_overrides``.
+Variable names are flat override keys of ``knee_solver.core.protocols.apply_overrides``
+(``ligaments.<ligament or bundle>.<parameter>[.<axis>]``).
 
 :func:`run_calibration` writes into ``out_dir``:
 
@@ -68,8 +69,11 @@ def _relative(name_or_path, base_dir):
 
 def resolve_protocol(name_or_path: str | os.PathLike, base_dir: str | os.PathLike | None = None):
     """A bundled protocol name (``calibration/protocols/<name>.yaml``) or a YAML path
-    (relative paths also tried against ``base_dir``), loaded."""
-    from knee_solver.core.protocols import load_protocol
+    (relative paths also tried against ``base_dir``), loaded (``knee_solver.core.protocols.resolve_protocol``).
+
+    :raises FileNotFoundError: no bundled protocol of that name.
+    """
+    from knee_solver.core.protocols import resolve_protocol as resolve
 
     p = _relative(name_or_path, base_dir)
     if p.suffix.lower() not in (".yaml", ".yml"):
@@ -78,7 +82,7 @@ def resolve_protocol(name_or_path: str | os.PathLike, base_dir: str | os.PathLik
             known = sorted(q.stem for q in (PACKAGE_DIR / "protocols").glob("*.yaml"))
             raise FileNotFoundError(f"no bundled protocol {str(name_or_path)!r}; known: {known}")
         p = bundled
-    return load_protocol(p)
+    return resolve(p)
 
 
 def resolve_specimen(name_or_path: str | os.PathLike, base_dir: str | os.PathLike | None = None) -> Path:
@@ -162,14 +166,16 @@ def parse_study(raw: Any, *, source: str = "<calibration>", base_dir: str | os.P
     except ValueError as err:
         raise ValueError(f"{source}: {err}") from None
     annealing = cal.parse_config(raw["annealing"], source=f"{source}: annealing")
-    from knee_solver.core.protocols import override_parameters
+    from knee_solver.core.protocols import OverrideError, check_override_key
 
-    params = set(override_parameters())
     for v in annealing.variables:
-        target, _, param = v.name.rpartition(".")
-        if not target or param not in params:
+        try:
+            if not v.name.startswith("ligaments."):
+                raise OverrideError("only ligament parameters are calibrated")
+            check_override_key(v.name)
+        except OverrideError as err:
             raise ValueError(f"{source}: annealing.variables ('{v.name}'): name must be "
-                             f"'<ligament or bundle>.<parameter>' with parameter in {sorted(params)}")
+                             f"'ligaments.<ligament or bundle>.<parameter>' ({err})") from None
     rep_raw = raw.get("representation", {}) or {}
     if not isinstance(rep_raw, Mapping):
         raise ValueError(f"{source}: representation: expected a mapping phase -> representation")

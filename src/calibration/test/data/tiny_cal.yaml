@@ -9,5 +9,5 @@ annealing:
   phases:
     - {name: I, T0: 0.05, rt: 0.5, ns: 1, nt: 1, neps: 2, eps: 1.0e-3, max_evals: 5}
   variables:
-    - {name: sMCL.linear_stiffness, initial: 2200.0, lower: 880.0, upper: 3520.0, phases: [I]}
-    - {name: LCL.reference_strain, initial: 0.06, lower: 0.02, upper: 0.1, phases: [I]}
+    - {name: ligaments.sMCL.linear_stiffness_n_per_strain, initial: 2200.0, lower: 880.0, upper: 3520.0, phases: [I]}
+    - {name: ligaments.LCL.reference_strain, initial: 0.06, lower: 0.02, upper: 0.1, phases: [I]}

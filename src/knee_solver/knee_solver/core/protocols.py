@@ -75,7 +75,13 @@ __all__ = [
     "build_laxity_model",
     "run_laxity",
     "apply_overrides",
+    "check_override_key",
+    "component_transforms",
+    "nest_overrides",
+    "OverrideError",
     "override_parameters",
+    "protocol_dirs",
+    "resolve_protocol",
 ]
 
 FORMAT = "kneesim-laxity/1"
@@ -350,6 +356,44 @@ def load_protocol(path: str | os.PathLike) -> LaxityProtocol:
     return parse_protocol(raw, source=str(path))
 
 
+def protocol_dirs() -> tuple[pathlib.Path, ...]:
+    """Directories searched for bundled protocol names: ``$KNEESIM_PROTOCOL_PATH`` (``:``-separated),
+    then the ``protocols`` directory of the installed ``calibration`` package (located, not imported)."""
+    import importlib.util
+
+    dirs = [pathlib.Path(d) for d in os.environ.get("KNEESIM_PROTOCOL_PATH", "").split(os.pathsep) if d]
+    spec = importlib.util.find_spec("calibration")
+    if spec is not None and spec.submodule_search_locations:
+        dirs += [pathlib.Path(d) / "protocols" for d in spec.submodule_search_locations]
+    return tuple(d for d in dirs if d.is_dir())
+
+
+def resolve_protocol(name_or_path: str | os.PathLike | Mapping, *, base_dir: str | os.PathLike | None = None,
+                     field_name: str = "protocol") -> LaxityProtocol:
+    """A laxity protocol given inline (a mapping), as a YAML path, or as a bundled name.
+
+    A relative path is also tried against ``base_dir``; a name without a
+    ``.yaml``/``.yml`` suffix is looked up in :func:`protocol_dirs`.
+
+    :raises LaxityProtocolError: unknown name, unreadable file or invalid field (named).
+    """
+    if isinstance(name_or_path, Mapping):
+        return parse_protocol(name_or_path, source=f"{field_name} (inline)")
+    if not isinstance(name_or_path, (str, os.PathLike)) or not str(name_or_path).strip():
+        raise LaxityProtocolError(f"{field_name}: expected a protocol mapping, a YAML path or a bundled name, "
+                                  f"got {name_or_path!r}")
+    p = pathlib.Path(name_or_path)
+    if base_dir is not None and not p.is_absolute() and (pathlib.Path(base_dir) / p).exists():
+        p = pathlib.Path(base_dir) / p
+    if p.suffix.lower() in (".yaml", ".yml"):
+        return load_protocol(p)
+    for d in protocol_dirs():
+        if (d / f"{p.name}.yaml").is_file():
+            return load_protocol(d / f"{p.name}.yaml")
+    known = sorted({q.stem for d in protocol_dirs() for q in d.glob("*.yaml")})
+    raise LaxityProtocolError(f"{field_name}: no bundled protocol {str(name_or_path)!r}; known: {known}")
+
+
 # ---------------------------------------------------------------- running
 
 def build_laxity_model(specimen: Specimen, protocol: LaxityProtocol, *, rig_config: rg.RigConfig | None = None,
@@ -479,114 +523,338 @@ def run_laxity(model, protocol: LaxityProtocol, *,
 
 # ---------------------------------------------------------------- parameter overrides
 
-#: attachment offset parameters: ``<body>_offset_<axis>_m``
-_BODY_PREFIX = {"femoral": "femur", "tibial": "tibia", "patellar": "patella"}
-_AXES = ("anterior", "superior", "medial")
+class OverrideError(ValueError):
+    """Invalid override; the message names the field (``overrides.<path>``)."""
+
+
+#: ligament parameters; a ``*_shift_*`` key is prefixed by the bone the moved end is attached to
+LIGAMENT_PARAMETERS = ("reference_strain", "reference_strain_delta", "slack_length_delta_m",
+                       "linear_stiffness_n_per_strain", "stiffness_scale")
+#: bones whose attachments can be shifted: ``<bone>_shift_m`` (specimen axes) and
+#: ``<bone>_shift_anatomical_m`` (that bone's anatomical axes)
+SHIFT_BODIES = ("femur", "tibia", "patella", "quadriceps")
+ANATOMICAL_AXES = ("anterior", "superior", "medial")
+#: component rotations per body: name -> (anatomical axis index 0 x / 1 y / 2 z, sign factor per side)
+#: (sign ``'s'``: multiplied by the side sign, +1 right, -1 left)
+COMPONENT_ROTATIONS = {
+    "femur": {"flexion": (1, 1.0), "internal": (2, "s")},
+    "tibia": {"flexion": (1, 1.0), "internal": (2, "s")},
+    "patella": {"flexion": (1, 1.0), "spin": (0, "-s"), "tilt": (2, "-s")},
+}
+COMPONENT_PARAMETERS = ("shift_m", "shift_anatomical_m", "rotate_anatomical_rad")
+OVERRIDE_SECTIONS = ("ligaments", "components")
 
 
 def override_parameters() -> tuple[str, ...]:
-    """Parameter names accepted by :func:`apply_overrides` (after ``<target>.``)."""
-    offsets = tuple(f"{b}_offset_{a}_m" for b in _BODY_PREFIX for a in _AXES)
-    return ("linear_stiffness", "reference_strain") + offsets
+    """Leaf names accepted under ``ligaments.<target>.`` (a ``*_anatomical_*`` one takes ``.<axis>``)."""
+    shifts = tuple(f"{b}_shift_m" for b in SHIFT_BODIES)
+    anat = tuple(f"{b}_shift_anatomical_m.{a}" for b in SHIFT_BODIES[:3] for a in ANATOMICAL_AXES)
+    return LIGAMENT_PARAMETERS + shifts + anat
 
 
-def _parse_overrides(overrides: Mapping) -> dict[str, dict[str, float]]:
-    out: dict[str, dict[str, float]] = {}
-    for key, value in overrides.items():
-        if isinstance(value, Mapping):
-            for param, v in value.items():
-                out.setdefault(str(key), {})[str(param)] = v
-            continue
-        if not isinstance(key, str) or "." not in key:
-            raise ValueError(f"overrides: key {key!r} must be '<ligament or bundle>.<parameter>'")
-        target, param = key.rsplit(".", 1)
-        out.setdefault(target, {})[param] = value
+def check_override_key(key: str) -> None:
+    """Check the form of a flat override key without a specimen (calibration variable names).
+
+    :raises OverrideError: naming the key.
+    """
+    parts = str(key).split(".")
+    if parts[0] == "ligaments":
+        if len(parts) < 3 or ".".join(parts[2:]) not in override_parameters():
+            raise OverrideError(f"overrides.{key}: expected ligaments.<ligament or bundle>.<parameter>, "
+                                f"parameter one of {list(override_parameters())}")
+        return
+    if parts[0] == "components":
+        ok = len(parts) >= 3 and parts[2] in COMPONENT_PARAMETERS and (len(parts) == 3) == (parts[2] == "shift_m")
+        if not ok:
+            raise OverrideError(f"overrides.{key}: expected components.<component>.<parameter>[.<axis>], "
+                                f"parameter one of {list(COMPONENT_PARAMETERS)}")
+        return
+    raise OverrideError(f"overrides.{key}: must start with one of {list(OVERRIDE_SECTIONS)}")
+
+
+def nest_overrides(overrides: Mapping[str, Any]) -> dict:
+    """Nested form of an overrides mapping whose keys may be dotted paths.
+
+    ``{"ligaments.LCL.reference_strain": 0.05}`` and
+    ``{"ligaments": {"LCL": {"reference_strain": 0.05}}}`` are the same
+    override; both forms may be mixed. A path given twice is an error.
+    """
+    out: dict = {}
+
+    def put(path: list[str], value, where: str):
+        node = out
+        for p in path[:-1]:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise OverrideError(f"overrides.{where}: conflicts with a value set at a shorter path")
+        if path[-1] in node:
+            raise OverrideError(f"overrides.{where}: given twice")
+        node[path[-1]] = value
+
+    def walk(prefix: list[str], tree: Mapping):
+        for k, v in tree.items():
+            path = prefix + str(k).split(".")
+            if isinstance(v, Mapping):
+                walk(path, v)
+            else:
+                put(path, v, ".".join(path))
+
+    if not isinstance(overrides, Mapping):
+        raise OverrideError(f"overrides: expected a mapping, got {type(overrides).__name__}")
+    walk([], overrides)
+    return out
+
+
+def _finite(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(float(value)):
+        raise OverrideError(f"overrides.{where}: expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _vector3(value: Any, where: str) -> np.ndarray:
+    if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != 3:
+        raise OverrideError(f"overrides.{where}: expected a list of 3 finite numbers (m), got {value!r}")
+    return np.array([_finite(v, f"{where}[{i}]") for i, v in enumerate(value)])
+
+
+def _anatomical_axes(specimen) -> dict[str, np.ndarray]:
+    """(3, 3) columns anterior, superior, medial (side-aware) of each bone's anatomical frame, specimen axes."""
+    frames = kin.anatomical_frames_from_specimen(specimen)
+    s = kin.side_sign(specimen.side)
+    out = {}
+    for body, T in (("femur", frames.T_femur_anat), ("tibia", frames.T_tibia_anat),
+                    ("patella", frames.T_patella_anat)):
+        R = np.asarray(T)[:3, :3]
+        out[body] = np.column_stack([R[:, 0], R[:, 2], s * R[:, 1]])
+    return out
+
+
+def _axis_mapping(value: Any, where: str, names: Sequence[str]) -> dict[str, float]:
+    if not isinstance(value, Mapping) or not value or set(value) - set(names):
+        raise OverrideError(f"overrides.{where}: expected a mapping of some of {list(names)} to numbers, "
+                            f"got {value!r}")
+    return {k: _finite(v, f"{where}.{k}") for k, v in value.items()}
+
+
+def _rotation(axis: np.ndarray, angle_rad: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle_rad`` about unit ``axis`` (Rodrigues)."""
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle_rad) * K + (1.0 - math.cos(angle_rad)) * (K @ K)
+
+
+def component_transforms(specimen: Specimen, overrides: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """Rigid transforms of the components named in ``overrides["components"]`` (see :func:`apply_overrides`).
+
+    Returns
+    -------
+    dict component name -> (4, 4) float64 ``T_body_moved`` acting on the
+    component's points in its body frame (m): ``x' = R (x - c) + c + t``.
+
+    :raises OverrideError: naming the field.
+    """
+    comps = nest_overrides(overrides).get("components") or {}
+    if not isinstance(comps, Mapping):
+        raise OverrideError("overrides.components: expected a mapping component -> parameters")
+    out: dict[str, np.ndarray] = {}
+    axes = None
+    s = kin.side_sign(specimen.side)
+    for name, params in comps.items():
+        where = f"components.{name}"
+        if name not in specimen.components:
+            raise OverrideError(f"overrides.{where}: specimen {specimen.name!r} has no component {name!r}; "
+                                f"known: {sorted(specimen.components)}")
+        if not isinstance(params, Mapping) or set(params) - set(COMPONENT_PARAMETERS):
+            raise OverrideError(f"overrides.{where}: expected a mapping with some of {list(COMPONENT_PARAMETERS)}, "
+                                f"got {params!r}")
+        comp = specimen.components[name]
+        body = comp.body
+        R = np.eye(3)
+        t = np.zeros(3)
+        if "shift_m" in params:
+            t = t + _vector3(params["shift_m"], f"{where}.shift_m")
+        if "shift_anatomical_m" in params or "rotate_anatomical_rad" in params:
+            if axes is None:
+                axes = _anatomical_axes(specimen)
+            if body not in axes:
+                raise OverrideError(f"overrides.{where}: its body {body!r} has no anatomical frame")
+        if "shift_anatomical_m" in params:
+            d = _axis_mapping(params["shift_anatomical_m"], f"{where}.shift_anatomical_m", ANATOMICAL_AXES)
+            for ax, dist in d.items():
+                t = t + dist * axes[body][:, ANATOMICAL_AXES.index(ax)]
+        if "rotate_anatomical_rad" in params:
+            allowed = COMPONENT_ROTATIONS[body]
+            ang = _axis_mapping(params["rotate_anatomical_rad"], f"{where}.rotate_anatomical_rad", list(allowed))
+            frames = kin.anatomical_frames_from_specimen(specimen)
+            A = np.asarray({"femur": frames.T_femur_anat, "tibia": frames.T_tibia_anat,
+                            "patella": frames.T_patella_anat}[body])[:3, :3]
+            # body-fixed sequence about the anatomical axes: M-L (y), then A-P (x), then S-I (z)
+            for ax_index in (1, 0, 2):
+                for rname, (k, sign) in allowed.items():
+                    if k != ax_index or rname not in ang:
+                        continue
+                    f = {"s": s, "-s": -s}.get(sign, sign)
+                    R = R @ _rotation(A[:, k], f * ang[rname])
+        mesh = comp.mesh
+        c = np.asarray(mesh.center_mass if mesh.is_volume else mesh.centroid, dtype=np.float64)
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = c - R @ c + t
+        out[name] = T
     return out
 
 
 def apply_overrides(specimen: Specimen, overrides: Mapping[str, Any]) -> Specimen:
-    """Copy of ``specimen`` with ligament parameters changed.
+    """Copy of ``specimen`` with ligament parameters and component placements changed.
+
+    The one override vocabulary of kneesim (laxity calibration, RunTrial
+    goals, study files). SI units; keys are dotted paths or nested mappings
+    (:func:`nest_overrides`)::
+
+        ligaments:
+          <ligament or bundle>:              # a bundle name: every ligament of the bundle
+            reference_strain: 0.03           # absolute
+            reference_strain_delta: -0.01    # added to the current value
+            slack_length_delta_m: 0.01       # slack length change of the mean fibre, through
+                                             # the reference strain: eps' = L / (L / (1 + eps) + d) - 1
+            linear_stiffness_n_per_strain: 5000  # absolute; for a bundle the bundle *total*,
+                                             # split over its ligaments in proportion to their values
+            stiffness_scale: 1.2             # multiplies the current value
+            <bone>_shift_m: [dx, dy, dz]     # move the end attached to <bone> (femur, tibia,
+                                             # patella, quadriceps), specimen axes
+            <bone>_shift_anatomical_m: {anterior: 0.001, superior: 0.0, medial: 0.0}
+                                             # the same along <bone>'s anatomical axes (medial
+                                             # side-aware); femur, tibia or patella
+        components:
+          <component>:                       # rigid motion of the mesh in its body frame
+            shift_m: [dx, dy, dz]
+            shift_anatomical_m: {anterior: .., superior: .., medial: ..}
+            rotate_anatomical_rad: {flexion: .., internal: ..}   # femur / tibia components
+                                   {flexion: .., tilt: .., spin: ..}   # patellar component
+
+    Within one ligament target the fields apply in the order listed above
+    (absolute strain, then delta, then slack change; stiffness absolute, then
+    scale). Component rotations are about the component's centre of volume,
+    body-fixed about its bone's anatomical axes in the order M-L (``flexion``,
+    the sense of positive knee / patellar flexion), A-P (``spin``: distal pole
+    lateral positive, as ``kinematics.PatellofemoralKinematics``), S-I
+    (``internal``: anterior face turning medial; ``tilt``: anterior face
+    turning lateral); then the shift. Contact pairs use the moved mesh (the
+    model's contact geometry must be rebuilt for it); the bone, its landmarks
+    and every ligament stay where they were.
 
     Parameters
     ----------
     specimen : Specimen
-    overrides : mapping
-        ``{"<target>.<parameter>": value}`` or ``{"<target>": {"<parameter>": value}}``.
-        ``target`` is a ligament name (``sMCL_anterior``) or a bundle name
-        (``LCL``: every ligament of the bundle). Parameters:
-
-        - ``reference_strain`` (strain): set on every targeted ligament;
-        - ``linear_stiffness`` (N per unit strain): the target's *total*,
-          split over a bundle's ligaments in proportion to their current values;
-        - ``<body>_offset_<axis>_m`` (m), body one of femoral, tibial,
-          patellar and axis one of anterior, superior, medial: move the
-          attachment on that bone along the bone's anatomical axis (medial is
-          side-aware), relative to ``specimen``'s points.
+    overrides : mapping, sections ``ligaments`` and/or ``components``
 
     Returns
     -------
-    Specimen
+    Specimen (the same object when nothing changes)
 
     Raises
     ------
-    ValueError
-        Unknown target or parameter, a non-finite value, or an offset on a
-        bone the ligament is not attached to (the message names the key).
+    OverrideError (a ValueError)
+        Unknown section, target or parameter, a non-finite value, a shift of
+        a bone the ligament is not attached to; the message names the field.
     """
-    parsed = _parse_overrides(overrides)
-    names = {lg.name for lg in specimen.ligaments}
+    tree = nest_overrides(overrides)
+    bad = sorted(set(tree) - set(OVERRIDE_SECTIONS))
+    if bad:
+        raise OverrideError(f"overrides: unknown section(s) {bad}; expected {list(OVERRIDE_SECTIONS)}")
+    ligs = tree.get("ligaments") or {}
+    if not isinstance(ligs, Mapping):
+        raise OverrideError("overrides.ligaments: expected a mapping <ligament or bundle> -> parameters")
+    names = [lg.name for lg in specimen.ligaments]
     bundles: dict[str, list[str]] = {}
     for lg in specimen.ligaments:
         bundles.setdefault(lg.bundle, []).append(lg.name)
-    frames = kin.anatomical_frames_from_specimen(specimen)
-    s = kin.side_sign(specimen.side)
-    T_by_body = {"femur": frames.T_femur_anat, "tibia": frames.T_tibia_anat, "patella": frames.T_patella_anat}
-    allowed = set(override_parameters())
-    changes: dict[str, dict[str, Any]] = {}
     current = {lg.name: lg for lg in specimen.ligaments}
+    changes: dict[str, dict[str, Any]] = {}
+    axes = None
+    shift_keys = {f"{b}_shift_m": b for b in SHIFT_BODIES}
+    anat_keys = {f"{b}_shift_anatomical_m": b for b in SHIFT_BODIES[:3]}
+    allowed = set(LIGAMENT_PARAMETERS) | set(shift_keys) | set(anat_keys)
 
-    def _get(name, attr):
+    def get(name, attr):
         return changes.get(name, {}).get(attr, getattr(current[name], attr))
 
-    for target, params in parsed.items():
-        if target in names:
+    for target, params in ligs.items():
+        where = f"ligaments.{target}"
+        if target in current:
             members = [target]
         elif target in bundles:
             members = bundles[target]
         else:
-            raise ValueError(f"overrides: unknown ligament or bundle {target!r}; ligaments: {sorted(names)}, "
-                             f"bundles: {sorted(bundles)}")
-        for param, value in params.items():
-            key = f"{target}.{param}"
-            if param not in allowed:
-                raise ValueError(f"overrides: {key}: unknown parameter; allowed: {sorted(allowed)}")
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-                    or not math.isfinite(float(value)):
-                raise ValueError(f"overrides: {key}: expected a finite number, got {value!r}")
-            value = float(value)
-            if param == "reference_strain":
-                for m in members:
-                    changes.setdefault(m, {})["reference_strain"] = value
-            elif param == "linear_stiffness":
-                if not value > 0:
-                    raise ValueError(f"overrides: {key}: must be > 0, got {value}")
-                old = np.array([_get(m, "linear_stiffness_n_per_strain") for m in members])
-                for m, k_old in zip(members, old):
-                    changes.setdefault(m, {})["linear_stiffness_n_per_strain"] = value * k_old / old.sum()
+            raise OverrideError(f"overrides.{where}: unknown ligament or bundle {target!r} in specimen "
+                                f"{specimen.name!r}; ligaments: {sorted(names)}, bundles: {sorted(bundles)}")
+        if not isinstance(params, Mapping):
+            raise OverrideError(f"overrides.{where}: expected a mapping parameter -> value")
+        unknown = sorted(set(params) - allowed)
+        if unknown:
+            raise OverrideError(f"overrides.{where}.{unknown[0]}: unknown parameter; allowed: {sorted(allowed)}")
+        for m in members:
+            ch = changes.setdefault(m, {})
+            if "reference_strain" in params:
+                ch["reference_strain"] = _finite(params["reference_strain"], f"{where}.reference_strain")
+            for key in ("reference_strain_delta", "slack_length_delta_m"):
+                if key not in params:
+                    continue
+                d = _finite(params[key], f"{where}.{key}")
+                eps = get(m, "reference_strain")
+                if eps is None:
+                    raise OverrideError(f"overrides.{where}.{key}: ligament {m} is defined by its slack length, "
+                                        "not a reference strain")
+                if key == "reference_strain_delta":
+                    ch["reference_strain"] = eps + d
+                else:
+                    length = float(np.mean(current[m].reference_length_m))
+                    slack = length / (1.0 + eps) + d
+                    if not slack > 0:
+                        raise OverrideError(f"overrides.{where}.{key}: slack length of {m} would be {slack} m")
+                    ch["reference_strain"] = length / slack - 1.0
+        if "linear_stiffness_n_per_strain" in params:
+            value = _finite(params["linear_stiffness_n_per_strain"], f"{where}.linear_stiffness_n_per_strain")
+            if not value > 0:
+                raise OverrideError(f"overrides.{where}.linear_stiffness_n_per_strain: must be > 0, got {value}")
+            old = np.array([get(m, "linear_stiffness_n_per_strain") for m in members])
+            for m, k_old in zip(members, old):
+                changes[m]["linear_stiffness_n_per_strain"] = value * k_old / old.sum()
+        if "stiffness_scale" in params:
+            f = _finite(params["stiffness_scale"], f"{where}.stiffness_scale")
+            if not f > 0:
+                raise OverrideError(f"overrides.{where}.stiffness_scale: linear stiffness must stay > 0, "
+                                    f"got a scale of {f}")
+            for m in members:
+                changes[m]["linear_stiffness_n_per_strain"] = f * get(m, "linear_stiffness_n_per_strain")
+        for key in [k for k in params if k in shift_keys or k in anat_keys]:
+            body = shift_keys.get(key) or anat_keys[key]
+            if key in shift_keys:
+                shift = _vector3(params[key], f"{where}.{key}")
             else:
-                prefix, _, rest = param.partition("_offset_")
-                body = _BODY_PREFIX[prefix]
-                axis = rest[: -len("_m")]
-                T = T_by_body[body]
-                direction = {"anterior": T[:3, 0], "superior": T[:3, 2], "medial": s * T[:3, 1]}[axis]
-                for m in members:
-                    lig = current[m]
-                    moved = False
-                    for end in ("origin", "insertion"):
-                        if getattr(lig, f"{end}_body") == body:
-                            pts = np.array(_get(m, f"{end}_m"), dtype=np.float64)
-                            changes.setdefault(m, {})[f"{end}_m"] = pts + value * direction
-                            moved = True
-                    if not moved:
-                        raise ValueError(f"overrides: {key}: ligament {m} is not attached to the {body}")
-    return specimen.with_ligament_params(**changes) if changes else specimen
+                if axes is None:
+                    axes = _anatomical_axes(specimen)
+                d = _axis_mapping(params[key], f"{where}.{key}", ANATOMICAL_AXES)
+                shift = sum(dist * axes[body][:, ANATOMICAL_AXES.index(ax)] for ax, dist in d.items())
+            for m in members:
+                moved = False
+                for end in ("origin", "insertion"):
+                    if getattr(current[m], f"{end}_body") == body:
+                        changes[m][f"{end}_m"] = np.array(get(m, f"{end}_m"), dtype=np.float64) + shift
+                        moved = True
+                if not moved:
+                    raise OverrideError(f"overrides.{where}.{key}: ligament {m} is not attached to the {body}")
+    changes = {k: v for k, v in changes.items() if v}
+    out = specimen
+    if changes:
+        try:
+            out = specimen.with_ligament_params(**changes)
+        except (KeyError, ValueError) as exc:
+            raise OverrideError(f"overrides.ligaments: {exc}") from None
+    transforms = component_transforms(specimen, tree)
+    if transforms:
+        comps = dict(out.components)
+        for name, T in transforms.items():
+            comps[name] = dataclasses.replace(comps[name], mesh=comps[name].mesh.copy().apply_transform(T))
+        out = dataclasses.replace(out, components=comps)
+    return out

@@ -16,18 +16,10 @@ Request
 
 Overrides (all optional, SI units, a study maps each random input to one entry)::
 
-    ligaments:
-      <name or bundle>:                     # a bundle name applies to all its ligaments
-        reference_strain: 0.03              # absolute
-        reference_strain_delta: -0.01       # added to the specimen's value
-        slack_length_delta_m: 0.01          # slack length change (via the reference strain of the
-                                            # mean fibre: eps' = L / (L / (1 + eps) + d) - 1)
-        linear_stiffness_n_per_strain: 5000 # absolute
-        stiffness_scale: 1.2                # multiplies the specimen's value
-        origin_shift_m: [dx, dy, dz]        # added to every fibre origin, specimen frame
-        insertion_shift_m: [dx, dy, dz]
-        origin_shift_anatomical_m: {anterior: 0.001, superior: -0.001, medial: 0.0}
-        insertion_shift_anatomical_m: {...} # along the body's anatomical axes (Grood-Suntay frames)
+    ligaments: {...}                        # knee_solver.core.protocols.apply_overrides: strains,
+    components: {...}                       # stiffness, attachment shifts; component placement
+    loads:
+      quadriceps_share: {VMO: 0.1}          # pf_squat only (see its docstring)
     inputs: {name: value}                   # the analytic protocol's inputs
 
 Protocols (``protocol["type"]``):
@@ -37,12 +29,12 @@ Protocols (``protocol["type"]``):
     per-trial cost (for testing the distributed machinery, the OpenTURNS
     cross-check and the scaling benchmark). No model is built.
 ``laxity``
-    Quasi-static laxity test of the natural knee (METHODS 8): settle under a
-    compressive load, hold flexion, apply A-P force or I-E torque steps on the
-    tibia, report the tibial displacement relative to the unloaded state.
+    A ``kneesim-laxity/1`` protocol (inline, path or bundled name) run by
+    ``protocols.run_laxity``, the calibration's implementation (METHODS 8).
 ``pf_squat``
     Quasi-static squat: settle at flexion angles with quadriceps and
-    tibiofemoral compression, report patellofemoral kinematics over flexion.
+    tibiofemoral compression; patellofemoral kinematics and tendon-femoral
+    measures over flexion (ch. 5, 8).
 
 Status of a trial: ``ok``, ``diverged`` (the solver did not converge or
 produced non-finite values), ``timeout``, ``bad_input`` (the message names
@@ -50,8 +42,9 @@ the field) or ``canceled``. :meth:`TrialRunner.run` never raises for a bad
 trial: it returns an outcome with that status.
 
 Built models are cached per (specimen, rig, model options) within a runner:
-the contact model (signed-distance fields, seconds to build) is reused and
-only the ligaments are rebuilt when overrides change them.
+the contact model (signed-distance fields, seconds to build) is reused when
+overrides change only ligaments and rebuilt when they move a component (see
+:class:`TrialRunner`).
 """
 
 from __future__ import annotations
@@ -150,10 +143,9 @@ def parse_request(*, specimen: str, protocol: Any, overrides: Any = None, output
     if kind not in PROTOCOLS:
         raise _bad(f"protocol.type: must be one of {sorted(PROTOCOLS)}, got {kind!r}")
     ov = _load_yaml_field(overrides, "overrides_yaml")
-    unknown = set(ov) - {"ligaments", "inputs"}
+    unknown = set(ov) - set(_OVERRIDE_SECTIONS)
     if unknown:
-        # Component alignment (``components``) and muscle load shares (``loads``) are not overridable yet.
-        raise _bad(f"overrides_yaml: unsupported key(s) {sorted(unknown)}; supported: 'ligaments', 'inputs'")
+        raise _bad(f"overrides_yaml: unsupported key(s) {sorted(unknown)}; supported: {list(_OVERRIDE_SECTIONS)}")
     if not isinstance(timeout_s, (int, float)) or not math.isfinite(timeout_s) or timeout_s < 0:
         raise _bad(f"timeout_s: must be a finite number >= 0, got {timeout_s!r}")
     if PROTOCOLS[kind].needs_model and not specimen:
@@ -231,9 +223,7 @@ def model_revision(protocol_type: str) -> str:
 
 # ---------------------------------------------------------------- overrides
 
-_LIG_KEYS = {"reference_strain", "reference_strain_delta", "slack_length_delta_m", "linear_stiffness_n_per_strain", "stiffness_scale",
-             "origin_shift_m", "insertion_shift_m", "origin_shift_anatomical_m", "insertion_shift_anatomical_m"}
-_ANAT_AXES = {"anterior": 0, "superior": 1, "medial": 2}
+_OVERRIDE_SECTIONS = ("ligaments", "components", "loads", "inputs")
 
 
 def _number(value: Any, where: str) -> float:
@@ -242,107 +232,24 @@ def _number(value: Any, where: str) -> float:
     return float(value)
 
 
-def _anatomical_axes_world(specimen) -> dict[str, np.ndarray]:
-    """(3, 3) rows anterior, superior, medial of each bone's anatomical frame, specimen coordinates.
-
-    The anatomical frames of ``kinematics`` have x anterior, y medial-lateral
-    (the flexion axis) and z superior for a right knee; we report the row
-    pointing medially whatever the side.
-    """
-    from . import kinematics as kin
-
-    frames = kin.anatomical_frames_from_specimen(specimen)
-    out = {}
-    for body, T in (("femur", frames.T_femur_anat), ("tibia", frames.T_tibia_anat),
-                    ("patella", frames.T_patella_anat)):
-        R = np.asarray(T)[:3, :3]
-        out[body] = np.stack([R[:, 0], R[:, 2], R[:, 1]])
-    return out
-
-
 def apply_overrides(specimen, overrides: Mapping[str, Any]):
-    """Copy of ``specimen`` with the ``ligaments`` overrides of the module docstring applied.
+    """Copy of ``specimen`` with the ``ligaments`` and ``components`` sections of a trial's overrides applied.
 
-    :raises TrialError: ``bad_input`` naming the override field.
+    The vocabulary is :func:`knee_solver.core.protocols.apply_overrides`'s;
+    the other sections (``loads``, ``inputs``) belong to the protocol.
+
+    :raises TrialError: ``bad_input`` naming the field (``overrides_yaml.<path>``).
     """
-    ligs = overrides.get("ligaments") or {}
-    if not isinstance(ligs, Mapping):
-        raise _bad("overrides_yaml.ligaments: must be a mapping")
-    if not ligs:
+    from .protocols import OverrideError, apply_overrides as _apply
+
+    section = {k: overrides[k] for k in ("ligaments", "components") if overrides.get(k)}
+    if not section:
         return specimen
-    by_name = {lig.name: lig for lig in specimen.ligaments}
-    axes = None
-    changes: dict[str, dict[str, Any]] = {}
-    for target, fields in ligs.items():
-        where = f"overrides_yaml.ligaments.{target}"
-        members = [lig for lig in specimen.ligaments if lig.name == target or lig.bundle == target]
-        if not members:
-            raise _bad(f"{where}: no ligament or bundle {target!r} in specimen {specimen.name!r}; "
-                       f"known: {sorted(set(by_name) | {lig.bundle for lig in specimen.ligaments})}")
-        if not isinstance(fields, Mapping):
-            raise _bad(f"{where}: must be a mapping")
-        unknown = set(fields) - _LIG_KEYS
-        if unknown:
-            raise _bad(f"{where}: unknown field(s) {sorted(unknown)}; expected {sorted(_LIG_KEYS)}")
-        for lig in members:
-            ch = changes.setdefault(lig.name, {})
-            cur_strain = ch.get("reference_strain", lig.reference_strain)
-            if "reference_strain" in fields:
-                ch["reference_strain"] = _number(fields["reference_strain"], f"{where}.reference_strain")
-            if "reference_strain_delta" in fields:
-                d = _number(fields["reference_strain_delta"], f"{where}.reference_strain_delta")
-                base = ch.get("reference_strain", cur_strain)
-                if base is None:
-                    raise _bad(f"{where}.reference_strain_delta: ligament {lig.name} is defined by its slack "
-                               "length, not a reference strain")
-                ch["reference_strain"] = base + d
-            if "slack_length_delta_m" in fields:
-                d = _number(fields["slack_length_delta_m"], f"{where}.slack_length_delta_m")
-                eps = ch.get("reference_strain", cur_strain)
-                if eps is None:
-                    raise _bad(f"{where}.slack_length_delta_m: ligament {lig.name} has no reference strain")
-                length = float(np.mean(lig.reference_length_m))
-                slack = length / (1.0 + eps) + d
-                if not slack > 0:
-                    raise _bad(f"{where}.slack_length_delta_m: slack length would be {slack} m")
-                ch["reference_strain"] = length / slack - 1.0
-            k = ch.get("linear_stiffness_n_per_strain", lig.linear_stiffness_n_per_strain)
-            if "linear_stiffness_n_per_strain" in fields:
-                k = _number(fields["linear_stiffness_n_per_strain"], f"{where}.linear_stiffness_n_per_strain")
-            if "stiffness_scale" in fields:
-                k = k * _number(fields["stiffness_scale"], f"{where}.stiffness_scale")
-            if "linear_stiffness_n_per_strain" in fields or "stiffness_scale" in fields:
-                if not k > 0:
-                    raise _bad(f"{where}: linear stiffness must stay > 0, got {k} N/strain")
-                ch["linear_stiffness_n_per_strain"] = k
-            for end, body in (("origin", lig.origin_body), ("insertion", lig.insertion_body)):
-                pts = np.array(ch.get(f"{end}_m", getattr(lig, f"{end}_m")), dtype=np.float64)
-                moved = False
-                key = f"{end}_shift_m"
-                if key in fields:
-                    shift = np.asarray(fields[key], dtype=np.float64) if isinstance(fields[key], Sequence) else None
-                    if shift is None or shift.shape != (3,) or not np.all(np.isfinite(shift)):
-                        raise _bad(f"{where}.{key}: must be a list of 3 finite numbers (m)")
-                    pts = pts + shift
-                    moved = True
-                key = f"{end}_shift_anatomical_m"
-                if key in fields:
-                    spec_axes = fields[key]
-                    if not isinstance(spec_axes, Mapping) or set(spec_axes) - set(_ANAT_AXES):
-                        raise _bad(f"{where}.{key}: must map some of {sorted(_ANAT_AXES)} to distances (m)")
-                    if axes is None:
-                        axes = _anatomical_axes_world(specimen)
-                    if body not in axes:
-                        raise _bad(f"{where}.{key}: {end} body {body!r} has no anatomical frame")
-                    for ax, dist in spec_axes.items():
-                        pts = pts + _number(dist, f"{where}.{key}.{ax}") * axes[body][_ANAT_AXES[ax]]
-                    moved = True
-                if moved:
-                    ch[f"{end}_m"] = pts
     try:
-        return specimen.with_ligament_params(**changes)
-    except (KeyError, ValueError) as exc:
-        raise _bad(f"overrides_yaml.ligaments: {exc}") from exc
+        return _apply(specimen, section)
+    except OverrideError as exc:
+        msg = str(exc)
+        raise _bad("overrides_yaml" + msg[len("overrides"):] if msg.startswith("overrides") else msg) from None
 
 
 # ---------------------------------------------------------------- protocol context
@@ -357,6 +264,7 @@ class _Context:
         self._should_stop = should_stop
         self._progress = progress
         self._deadline = start_s + request.timeout_s if request.timeout_s > 0 else math.inf
+        self._options: tuple = ({}, True)
 
     def check(self) -> None:
         """Raise ``canceled`` or ``timeout`` between protocol steps."""
@@ -372,9 +280,27 @@ class _Context:
         if self._progress is not None:
             self._progress(float(fraction), float(sim_time_s))
 
-    def model(self, options: Mapping[str, Any] | None = None):
-        """A KneeModel of the request's specimen with its overrides, at the mounting pose."""
-        return self._runner._model(self.request, dict(options or {}))
+    def model(self, options: Mapping[str, Any] | None = None, *, gravity: bool = True):
+        """A KneeModel of the request's specimen with its overrides, at the mounting pose.
+
+        ``gravity=False``: the rig's gravity set to zero (laxity protocols without gravity).
+        """
+        self._options = (dict(options or {}), bool(gravity))
+        return self._runner._model(self.request, *self._options)
+
+    def base_specimen(self):
+        """The request's specimen as loaded (no overrides); after :meth:`model`."""
+        return self._runner._specimens(self.request, *self._options)[0]
+
+    def specimen(self):
+        """The request's specimen with its overrides; after :meth:`model`."""
+        return self._runner._specimens(self.request, *self._options)[1]
+
+    @staticmethod
+    def run_laxity(model, protocol, progress):
+        from .protocols import run_laxity
+
+        return run_laxity(model, protocol, progress=progress)
 
 
 @dataclass(frozen=True)
@@ -514,126 +440,271 @@ def _settle_kwargs(proto: Mapping) -> dict:
     return out
 
 
-@_register("laxity", needs_model=True,
-           keys=("flexion_deg", "loads", "compression_n", "settle", "model_options"))
+@_register("laxity", needs_model=True, keys=("laxity", "model_options"))
 def _laxity(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """Natural-knee laxity (METHODS 8, ch. 4): ``{type: laxity, flexion_deg: [0, 90],
-    loads: {ap_n: [-134, 134], ie_nm: [-10, 10]}, compression_n: 50}``.
+    """Quasi-static laxity test (METHODS 8): ``{type: laxity, laxity: <protocol>, model_options: {...}}``.
 
-    At each flexion angle the femur is settled with the flexion held and a
-    compressive load on the tibia; then each A-P force (tibia, anterior +) and
-    each I-E torque (tibia, internal +) is applied alone and the knee settled
-    again from the unloaded state. Outputs ``ap_<flex>deg_m`` (the tibial
-    anterior translation change, m, one value per A-P load) and
-    ``ie_<flex>deg_rad`` (internal rotation change, rad, one per torque).
+    ``laxity`` is a ``kneesim-laxity/1`` protocol (see
+    :mod:`knee_solver.core.protocols`) given inline as a mapping, as a YAML
+    path or as a bundled name; it is run by
+    :func:`~knee_solver.core.protocols.run_laxity`, the implementation the
+    calibration uses. Outputs, one per test and flexion angle:
+    ``<test name>_<flexion>deg_<m | rad>``, the response (anterior drawer m,
+    internal or varus rotation rad, relative to the unloaded settled state)
+    at each load of the test in ascending order. A settle that does not
+    converge makes the trial ``diverged``.
     """
+    from .protocols import LaxityCanceled, LaxityProtocolError, resolve_protocol
+
     _check_keys(proto, "laxity")
-    flex = _positive_list(proto, "flexion_deg", [0.0, 90.0])
-    loads = proto.get("loads", {"ap_n": [-134.0, 134.0], "ie_nm": [-10.0, 10.0]})
-    if not isinstance(loads, Mapping) or not loads or set(loads) - {"ap_n", "ie_nm"}:
-        raise _bad("protocol.loads: must map 'ap_n' and/or 'ie_nm' to lists of loads")
-    ap = _positive_list(loads, "ap_n", [0.0]) if "ap_n" in loads else np.zeros(0)
-    ie = _positive_list(loads, "ie_nm", [0.0]) if "ie_nm" in loads else np.zeros(0)
-    compression_n = _number(proto.get("compression_n", 50.0), "protocol.compression_n")
-    kw = _settle_kwargs(proto)
-    from .model import BodyLoad
+    if "laxity" not in proto:
+        raise _bad("protocol.laxity: required (a kneesim-laxity/1 mapping, a YAML path or a bundled name)")
+    try:
+        lax = resolve_protocol(proto["laxity"], field_name="protocol.laxity")
+    except LaxityProtocolError as exc:
+        raise _bad(str(exc)) from None
+    model = ctx.model(proto.get("model_options"), gravity=lax.gravity)
+    n_total = sum(t.loads.size * len(lax.angles(t)) for t in lax.tests)
+    done = [0]
 
-    model = ctx.model(proto.get("model_options"))
-    frames = model.frames
+    def progress(step) -> bool:
+        done[0] += 1
+        ctx.progress(min(done[0] / n_total, 1.0))
+        try:
+            ctx.check()
+        except TrialError as exc:
+            stop[0] = exc
+            return True
+        return False
+
+    stop: list = [None]
+    try:
+        curves = ctx.run_laxity(model, lax, progress)
+    except LaxityCanceled:
+        raise stop[0] from None
     out: dict[str, np.ndarray] = {}
-    n_total = len(flex) * (1 + ap.size + ie.size)
-    n_done = 0
-    for f_deg in flex:
-        ctx.check()
-        model.reset()
-        hold = math.radians(float(f_deg))
-        R, _, _, _ = model.body_states()
-        tib_axes = R[1] @ np.asarray(frames.T_tibia_anat)[:3, :3]  # columns: anterior, M-L, superior
-        comp = BodyLoad("tibia", force_n=compression_n * tib_axes[:, 2])
-        base = model.settle(hold_flexion_rad=hold, body_loads=[comp], **kw)
-        _settle_ok(base, f"laxity at {f_deg:g} deg, unloaded")
-        tf0 = model.tibiofemoral()
-        state0 = model.state_vector().copy()
-        n_done += 1
-        ctx.progress(n_done / n_total)
-        tag = f"{f_deg:g}deg"
-        for kind, values, unit in (("ap", ap, "m"), ("ie", ie, "rad")):
-            if values.size == 0:
-                continue
-            res = np.empty(values.size)
-            for i, v in enumerate(values):
-                ctx.check()
-                _restore(model, state0)
-                R, _, _, _ = model.body_states()
-                tib = R[1] @ np.asarray(frames.T_tibia_anat)[:3, :3]
-                if kind == "ap":
-                    load = BodyLoad("tibia", force_n=float(v) * tib[:, 0] + compression_n * tib[:, 2])
-                else:
-                    sign = 1.0 if model.side == "right" else -1.0  # internal rotation about superior
-                    load = BodyLoad("tibia", force_n=compression_n * tib[:, 2],
-                                    moment_nm=sign * float(v) * tib[:, 2])
-                r = model.settle(hold_flexion_rad=hold, body_loads=[load], **kw)
-                _settle_ok(r, f"laxity at {f_deg:g} deg, {kind} load {v:g}")
-                tf = model.tibiofemoral()
-                if kind == "ap":
-                    res[i] = float(tf.anterior_m[0] - tf0.anterior_m[0])
-                else:
-                    res[i] = float(tf.internal_rad[0] - tf0.internal_rad[0])
-                n_done += 1
-                ctx.progress(n_done / n_total)
-            out[f"{kind}_{tag}_{unit}"] = _finite(f"{kind}_{tag}", res)
+    for cv in curves:
+        if not np.all(cv.converged):
+            bad = [float(v) for v, ok in zip(cv.load, cv.converged) if not ok]
+            raise TrialError("diverged", f"laxity {cv.test} at {math.degrees(cv.flexion_rad):g} deg: settle did "
+                                         f"not converge at load(s) {bad}")
+        unit = "m" if cv.load_kind == "ap_force" else "rad"
+        out[f"{cv.test}_{math.degrees(cv.flexion_rad):.6g}deg_{unit}"] = _finite(cv.test, cv.response)
     return out
-
-
-def _restore(model, state: np.ndarray) -> None:
-    """Put a model back into a state captured with ``state_vector`` (velocities zeroed)."""
-    n = model.node_x.shape[0]
-    i = 0
-    for attr, size in (("q", 7), ("qd", 7), ("patella_com_m", 3), ("patella_quat", 4), ("patella_v", 3),
-                       ("patella_w", 3)):
-        getattr(model, attr)[:] = state[i:i + size]
-        i += size
-    model.act[:] = state[i:i + 14].reshape(7, 2)
-    i += 14
-    model.node_x[:] = state[i:i + 3 * n].reshape(n, 3)
-    i += 3 * n
-    model.node_v[:] = 0.0
-    model.qd[:] = 0.0
-    model.patella_v[:] = 0.0
-    model.patella_w[:] = 0.0
 
 
 PF_OUTPUTS = ("pf_flexion_rad", "pf_tilt_lateral_rad", "pf_spin_lateral_rad", "pf_shift_lateral_m",
               "tf_flexion_rad")
+#: tendon bundles measured by ``pf_squat`` -> output prefix
+TENDONS = {"PT": "pt", "quadriceps_tendon": "qt"}
+TENDON_OUTPUTS = ("box_distance_m", "box_min_distance_m", "femoral_clearance_m", "femoral_contact_region_rad")
+#: half-width (m) of the mid-sagittal strip in which the intercondylar box's anterior edge is found
+BOX_STRIP_HALF_WIDTH_M = 0.006
+#: edge vertices: within this distance (m) of the most posterior vertex of the strip's anterior-distal part
+BOX_EDGE_DEPTH_M = 0.001
+#: default VMO line of action: 50 deg medial of the femoral long axis in the frontal plane (the
+#: oblique fibres' 50-55 deg of Lieb & Perry 1968), no sagittal inclination
+VMO_MEDIAL_DEFAULT_RAD = math.radians(50.0)
+
+
+def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n,) distances of ``points`` (n, 3) to the segment a-b, m."""
+    d = b - a
+    L2 = float(d @ d)
+    t = np.zeros(len(points)) if L2 == 0.0 else np.clip((points - a) @ d / L2, 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * d), axis=1)
+
+
+def fibre_paths(model, bundle: str) -> list[np.ndarray]:
+    """Current path polylines of a bundle's spring fibres, world frame.
+
+    Each is (n_points, 3) float64, m: origin, wrap tangent points, insertion
+    (the arcs over analytic wrapping surfaces replaced by their chords).
+    """
+    from . import bodies as B
+    from .wrapping import SURFACE_KINDS, wrap_path
+
+    L = model.ligaments
+    if bundle not in L.bundle_names:
+        return []
+    bd = L.bundle_names.index(bundle)
+    R, p, _, _ = model.body_states()
+    kinds = {v: k for k, v in SURFACE_KINDS.items()}
+    rows = L.wrap_surface_index[L.bundle_wrap_start[bd]:L.bundle_wrap_start[bd] + L.bundle_wrap_count[bd]]
+
+    class _S:
+        pass
+
+    surfs = []
+    for r in rows:
+        rec = _S()
+        b = int(L.surface_body[r])
+        rec.name, rec.kind = L.surface_names[r], kinds[int(L.surface_kind[r])]
+        rec.centre_m = R[b] @ L.surface_centre_m[r] + p[b]
+        rec.axis = R[b] @ L.surface_axis[r]
+        rec.radius_m, rec.radii_m = L.surface_radius_m[r], L.surface_radii_m[r]
+        surfs.append(rec)
+    out = []
+    start = int(L.bundle_fibre_start[bd])
+    for f in range(start, start + int(L.bundle_fibre_count[bd])):
+        if L.fibre_is_membrane[f]:
+            continue
+        bo, bi = int(L.fibre_origin_body[f]), int(L.fibre_insertion_body[f])
+        P = R[bo] @ L.fibre_origin_m[f] + p[bo]
+        Q = R[bi] @ L.fibre_insertion_m[f] + p[bi]
+        out.append(wrap_path(P, Q, surfs).points_m)
+    assert B.N_BODIES == R.shape[0]
+    return out
+
+
+def _femoral_surface(model, base_specimen, moved_specimen, overrides):
+    """Femoral contact master of ``model``: (grid, box edge points (n, 3) femur frame, name)."""
+    from . import sdf
+    from .protocols import component_transforms
+
+    pair = next((pr for pr in moved_specimen.contact_pairs
+                 if moved_specimen.surface(pr.master)[0] == "femur"), None)
+    if pair is None:
+        raise _bad("protocol: pf_squat tendon outputs need a contact pair whose master is on the femur")
+    name = pair.master
+    digest = sdf.mesh_hash(moved_specimen.surface(name)[1])
+    grid = next(g for g, m in zip(model.contact.grids, model.contact.master_meshes) if sdf.mesh_hash(m) == digest)
+    # box edge on the component as designed, then moved with it
+    frames = model.frames
+    origin = np.asarray(frames.T_femur_anat)[:3, 3]
+    A = np.asarray(frames.T_femur_anat)[:3, :3]
+    v = np.asarray(base_specimen.surface(name)[1].vertices, dtype=np.float64)
+    loc = (v - origin) @ A  # anatomical coordinates: x anterior, y left, z superior
+    strip = (np.abs(loc[:, 1]) <= BOX_STRIP_HALF_WIDTH_M) & (loc[:, 0] > 0.0) & (loc[:, 2] < 0.0)
+    if not np.any(strip):
+        raise _bad(f"protocol: femoral surface {name!r} has no vertex in the anterior-distal mid-sagittal strip")
+    x_front = loc[strip, 0].min()
+    edge = v[strip & (loc[:, 0] <= x_front + BOX_EDGE_DEPTH_M)]
+    T = component_transforms(base_specimen, {"components": (overrides.get("components") or {})}).get(name)
+    if T is not None:
+        edge = edge @ T[:3, :3].T + T[:3, 3]
+    return grid, np.ascontiguousarray(edge), name
+
+
+def _tendon_measures(model, bundle: str, grid, edge_m: np.ndarray, spacing_m: float = 5e-4):
+    """(min distance of the bundle's paths to the box edge m, min femoral clearance m) at the current pose."""
+    from . import sdf
+
+    R, p, _, _ = model.body_states()
+    Rf, pf = R[0], p[0]
+    box = math.inf
+    clear = math.inf
+    for path in fibre_paths(model, bundle):
+        loc = (path - pf) @ Rf  # femur body frame
+        for a, b in zip(loc[:-1], loc[1:]):
+            box = min(box, float(_segment_distance(edge_m, a, b).min()))
+            n = max(2, int(math.ceil(np.linalg.norm(b - a) / spacing_m)) + 1)
+            pts = np.ascontiguousarray(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
+            phi, _ = sdf.sdf_evaluate(grid, pts, order="linear")
+            clear = min(clear, float(phi.min()))
+    return box, clear
+
+
+def _sweep_measure(angles_rad: np.ndarray, mask: np.ndarray) -> float:
+    """Measure (rad) of the flexion set where ``mask`` holds: each angle owns half the gap to each neighbour."""
+    if angles_rad.size == 1:
+        return 0.0
+    order = np.argsort(angles_rad)
+    a, m = angles_rad[order], mask[order]
+    mid = 0.5 * (a[1:] + a[:-1])
+    lo = np.concatenate([[a[0]], mid])
+    hi = np.concatenate([mid, [a[-1]]])
+    return float(np.sum((hi - lo)[m]))
 
 
 @_register("pf_squat", needs_model=True,
-           keys=("flexion_deg", "quadriceps_n", "compression_n", "settle", "model_options"))
+           keys=("flexion_deg", "quadriceps_n", "compression_n", "settle", "model_options", "vmo",
+                 "tendon_contact_tol_m"))
 def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """Quasi-static squat (ch. 5): ``{type: pf_squat, flexion_deg: [0, 10, ..., 120],
-    quadriceps_n: 2000, compression_n: 720}``.
+    """Quasi-static squat (ch. 5, 8): ``{type: pf_squat, flexion_deg: [0, 10, ..., 120],
+    quadriceps_n: 2000, compression_n: 720, vmo: {medial_deg: 50, posterior_deg: 0},
+    tendon_contact_tol_m: 0.0005}``.
 
     At each flexion angle (in order, each settle starting from the previous
-    one) the knee is settled with flexion held, the quadriceps channel loaded
-    and a tibiofemoral compression on the tibia along its long axis. Outputs
-    over flexion: ``pf_flexion_rad``, ``pf_tilt_lateral_rad``,
-    ``pf_spin_lateral_rad``, ``pf_shift_lateral_m``, ``tf_flexion_rad``.
+    one) the knee is settled with flexion held, the quadriceps loaded and a
+    tibiofemoral compression on the tibia along its long axis.
+
+    VMO share (``overrides.loads.quadriceps_share.VMO``, 0 <= share < 1,
+    default 0): the bundled specimens' quadriceps tendon has only RF and VI
+    bundles on one actuator, so the share ``w`` is modelled as a change of the
+    quadriceps force line: the actuator carries ``(1 - w) F`` and a force
+    ``w F`` acts on the patella at the midpoint of its superior-pole and
+    medial-border landmarks along the VMO direction, ``medial_deg`` (default
+    50 deg, Lieb & Perry 1968) medial of the femoral long axis in the femoral
+    frontal plane, tilted ``posterior_deg`` toward posterior, fixed in the
+    femur (re-oriented at every flexion angle). The VMO's own tendon path
+    and its wrap over the trochlea are not modelled.
+
+    Outputs over flexion: ``pf_flexion_rad``, ``pf_tilt_lateral_rad``,
+    ``pf_spin_lateral_rad``, ``pf_shift_lateral_m``, ``tf_flexion_rad``; and
+    for each tendon bundle present (``PT`` -> ``pt_``, ``quadriceps_tendon``
+    -> ``qt_``), from its fibre paths (arcs over wrapping surfaces as chords)
+    and the femoral contact surface's signed distance field:
+
+    - ``<t>_box_distance_m`` (n,): minimum distance of the paths to the
+      anterior edge of the intercondylar box (the femoral surface's vertices
+      at the posterior end of its anterior-distal part within
+      ``BOX_STRIP_HALF_WIDTH_M`` of the mid-sagittal plane, moved with the
+      component); ``<t>_box_min_distance_m`` (1,): its minimum over flexion;
+    - ``<t>_femoral_clearance_m`` (n,): minimum signed distance of the paths
+      to the femoral surface (negative inside; clipped at the SDF band);
+    - ``<t>_femoral_contact_region_rad`` (1,): the cumulative tendon-femoral
+      contact region as the flexion range over which the clearance is at
+      most ``tendon_contact_tol_m`` (default 0.5 mm; each sweep angle owns
+      half the gap to its neighbours).
     """
+    from .model import BodyLoad
+
     _check_keys(proto, "pf_squat")
     flex = _positive_list(proto, "flexion_deg", list(range(0, 121, 10)))
     quad = _number(proto.get("quadriceps_n", 2000.0), "protocol.quadriceps_n")
     comp = _number(proto.get("compression_n", 720.0), "protocol.compression_n")
+    tol = _number(proto.get("tendon_contact_tol_m", 5e-4), "protocol.tendon_contact_tol_m")
+    vmo = proto.get("vmo", {}) or {}
+    if not isinstance(vmo, Mapping) or set(vmo) - {"medial_deg", "posterior_deg"}:
+        raise _bad("protocol.vmo: must map some of ['medial_deg', 'posterior_deg'] to angles (deg)")
+    vmo_medial = math.radians(_number(vmo["medial_deg"], "protocol.vmo.medial_deg")) if "medial_deg" in vmo \
+        else VMO_MEDIAL_DEFAULT_RAD
+    vmo_post = math.radians(_number(vmo.get("posterior_deg", 0.0), "protocol.vmo.posterior_deg"))
+    loads = ctx.request.overrides.get("loads") or {}
+    if not isinstance(loads, Mapping) or set(loads) - {"quadriceps_share"}:
+        raise _bad("overrides_yaml.loads: pf_squat supports only 'quadriceps_share'")
+    shares = loads.get("quadriceps_share") or {}
+    if not isinstance(shares, Mapping) or set(shares) - {"VMO"}:
+        raise _bad("overrides_yaml.loads.quadriceps_share: only 'VMO' is supported (the specimens' quadriceps "
+                   "tendon is RF + VI on one actuator)")
+    share = _number(shares.get("VMO", 0.0), "overrides_yaml.loads.quadriceps_share.VMO")
+    if not 0.0 <= share < 1.0:
+        raise _bad(f"overrides_yaml.loads.quadriceps_share.VMO: must be in [0, 1), got {share}")
     kw = _settle_kwargs(proto)
-    from .model import BodyLoad
 
     model = ctx.model(proto.get("model_options"))
+    frames = model.frames
+    s = 1.0 if model.side == "right" else -1.0
+    Af = np.asarray(frames.T_femur_anat)[:3, :3]
+    u_vmo_femur = (math.cos(vmo_post) * (math.cos(vmo_medial) * Af[:, 2] + math.sin(vmo_medial) * s * Af[:, 1])
+                   - math.sin(vmo_post) * Af[:, 0])
+    lm = ctx.specimen().bodies["patella"].landmarks_m
+    vmo_point = 0.5 * (np.asarray(lm["superior_pole"]) + np.asarray(lm["medial_border"]))
+    tendons = [b for b in TENDONS if b in model.ligaments.bundle_names]
+    if tendons:
+        grid, edge, _ = _femoral_surface(model, ctx.base_specimen(), ctx.specimen(), ctx.request.overrides)
     cols = {k: np.empty(flex.size) for k in PF_OUTPUTS}
+    tcols = {(b, k): np.empty(flex.size) for b in tendons for k in ("box", "clear")}
     for i, f_deg in enumerate(flex):
         ctx.check()
         R, _, _, _ = model.body_states()
-        tib = R[1] @ np.asarray(model.frames.T_tibia_anat)[:3, :3]
+        tib = R[1] @ np.asarray(frames.T_tibia_anat)[:3, :3]
+        body_loads = [BodyLoad("tibia", force_n=comp * tib[:, 2])]
+        if share > 0.0:
+            body_loads.append(BodyLoad("patella", force_n=share * quad * (R[0] @ u_vmo_femur), point_m=vmo_point))
         r = model.settle(hold_flexion_rad=math.radians(float(f_deg)), modes={"quadriceps": "load"},
-                         loads={"quadriceps": quad}, body_loads=[BodyLoad("tibia", force_n=comp * tib[:, 2])], **kw)
+                         loads={"quadriceps": (1.0 - share) * quad}, body_loads=body_loads, **kw)
         _settle_ok(r, f"pf_squat at {f_deg:g} deg")
         o = model.outputs()
         pf, tf = o["patellofemoral"], o["tibiofemoral"]
@@ -642,35 +713,63 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
         cols["pf_spin_lateral_rad"][i] = pf.spin_lateral_rad[0]
         cols["pf_shift_lateral_m"][i] = pf.shift_lateral_m[0]
         cols["tf_flexion_rad"][i] = tf.flexion_rad[0]
+        for b in tendons:
+            tcols[(b, "box")][i], tcols[(b, "clear")][i] = _tendon_measures(model, b, grid, edge)
         ctx.progress((i + 1) / flex.size)
-    return {k: _finite(k, v) for k, v in cols.items()}
+    out = {k: _finite(k, v) for k, v in cols.items()}
+    for b in tendons:
+        t = TENDONS[b]
+        box, clear = tcols[(b, "box")], tcols[(b, "clear")]
+        out[f"{t}_box_distance_m"] = _finite(f"{t}_box_distance_m", box)
+        out[f"{t}_box_min_distance_m"] = np.array([box.min()])
+        out[f"{t}_femoral_clearance_m"] = _finite(f"{t}_femoral_clearance_m", clear)
+        out[f"{t}_femoral_contact_region_rad"] = np.array([_sweep_measure(cols["tf_flexion_rad"], clear <= tol)])
+    return out
 
 
 # ---------------------------------------------------------------- runner
 
 class TrialRunner:
-    """Runs trials; caches base specimens and contact models per (specimen, rig, options).
+    """Runs trials; caches built models per (specimen, rig, options, gravity) and contact models per
+    component placement.
+
+    A trial whose overrides change only ligaments reuses the cached contact
+    model; one that moves components gets a contact model rebuilt from the
+    moved meshes, with the signed distance fields of unmoved masters read
+    from the on-disk SDF cache (by mesh hash) and those of moved masters
+    built in memory only (continuous random placements would otherwise
+    fill the disk cache, 25 MB a grid); rebuilt contact models are kept
+    per placement (least recently used dropped first), so the levels of a
+    design of experiments are built once per process.
 
     Parameters
     ----------
     max_cached_models : int
-        Contact models kept (least recently used dropped first).
+        Built models kept (least recently used dropped first).
+    max_cached_contacts : int
+        Contact models of moved components kept.
     """
 
-    def __init__(self, *, max_cached_models: int = 4):
+    def __init__(self, *, max_cached_models: int = 4, max_cached_contacts: int = 6):
         self._cache: OrderedDict[tuple, tuple] = OrderedDict()
+        self._contacts: OrderedDict[tuple, Any] = OrderedDict()
         self._max = int(max_cached_models)
+        self._max_contacts = int(max_cached_contacts)
         self.n_builds = 0
+        self.n_contact_builds = 0
 
-    def _base(self, request: TrialRequest, options: Mapping[str, Any]):
+    def _base(self, request: TrialRequest, options: Mapping[str, Any], gravity: bool = True):
+        import dataclasses as dc
+
         from . import rig as rg
-        from .model import ModelOptions
+        from .model import KneeModel, ModelOptions
         from .specimen import SpecimenError, bundled_specimen_path, load_specimen
 
-        key = (request.specimen, request.rig_config, tuple(sorted((k, repr(v)) for k, v in options.items())))
+        key = (request.specimen, request.rig_config, tuple(sorted((k, repr(v)) for k, v in options.items())),
+               bool(gravity))
         if key in self._cache:
             self._cache.move_to_end(key)
-            return self._cache[key]
+            return key, self._cache[key]
         path = Path(request.specimen)
         try:
             if not path.exists():
@@ -682,28 +781,62 @@ class TrialRunner:
             rig_cfg = rg.load_rig_config(request.rig_config or None)
         except (FileNotFoundError, ValueError) as exc:
             raise _bad(f"rig_config_path: {exc}") from exc
+        if not gravity:
+            rig_cfg = dc.replace(rig_cfg, gravity_m_per_s2=np.zeros(3))
         try:
             opts = ModelOptions(**options)
         except (TypeError, ValueError) as exc:
             raise _bad(f"protocol.model_options: {exc}") from exc
-        from .model import KneeModel
         model = KneeModel(spec, rig_cfg, opts)
         self.n_builds += 1
         entry = (spec, rig_cfg, opts, model)
         self._cache[key] = entry
         while len(self._cache) > self._max:
             self._cache.popitem(last=False)
-        return entry
+        return key, entry
 
-    def _model(self, request: TrialRequest, options: Mapping[str, Any]):
+    def _contact(self, key: tuple, base_spec, spec, opts, base_contact):
+        """Contact model of ``spec`` (components moved from ``base_spec``)."""
+        from . import contact as ct
+        from . import sdf
+
+        moved = tuple(sorted((n, sdf.mesh_hash(c.mesh)) for n, c in spec.components.items()
+                             if c.mesh is not base_spec.components[n].mesh))
+        if not moved:
+            return base_contact
+        ckey = (key, moved)
+        if ckey in self._contacts:
+            self._contacts.move_to_end(ckey)
+            return self._contacts[ckey]
+        moved_names = {n for n, _ in moved}
+        master_moved = any(p.master in moved_names for p in spec.contact_pairs)
+        copts = {"friction_velocity_scale_m_per_s": opts.friction_velocity_scale_m_per_s,
+                 **dict(opts.contact_options), "use_cache": not master_moved}
+        try:
+            cm = ct.build_contact_model(spec, **copts)
+        except ValueError as exc:
+            raise _bad(f"overrides_yaml.components: contact model of the moved components: {exc}") from exc
+        self.n_contact_builds += 1
+        self._contacts[ckey] = cm
+        while len(self._contacts) > self._max_contacts:
+            self._contacts.popitem(last=False)
+        return cm
+
+    def _specimens(self, request: TrialRequest, options: Mapping[str, Any], gravity: bool = True):
+        """(base specimen, specimen with the request's overrides)."""
+        key, (spec, _, _, _) = self._base(request, options, gravity)
+        return spec, apply_overrides(spec, request.overrides)
+
+    def _model(self, request: TrialRequest, options: Mapping[str, Any], gravity: bool = True):
         from .model import KneeModel
 
-        spec, rig_cfg, opts, base = self._base(request, options)
-        if not request.overrides.get("ligaments"):
+        key, (spec, rig_cfg, opts, base) = self._base(request, options, gravity)
+        spec2 = apply_overrides(spec, request.overrides)
+        if spec2 is spec:
             base.reset()
             return base
-        spec2 = apply_overrides(spec, request.overrides)
-        return KneeModel(spec2, rig_cfg, opts, contact_model=base.contact)
+        contact = self._contact(key, spec, spec2, opts, base.contact)
+        return KneeModel(spec2, rig_cfg, opts, contact_model=contact)
 
     def run(self, request: TrialRequest, *, should_stop: Callable[[], bool] | None = None,
             progress: Callable[[float, float], None] | None = None) -> TrialOutcome:

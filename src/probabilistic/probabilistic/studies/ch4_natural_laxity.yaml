@@ -1,4 +1,6 @@
-# Generated layout; edit freely. Units SI (strain, 1, m, N, N m).
+# Units SI (strain, 1, m, N, N m). Laxity cases are kneesim-laxity/1 protocols run by
+# knee_solver.core.protocols.run_laxity (compression through the rig's hip channel, loads ramped
+# in increasing magnitude from the unloaded settled state).
 name: ch4_natural_laxity
 description: 'Natural knee AP and IE laxity at 0 and 90 deg under 36 normal inputs (METHODS 9, ch. 4): reference strain SD
   0.02 and stiffness SD 30 % of ten ligaments, cruciate and collateral attachments SD 1 mm along two anatomical axes (femur:
@@ -11,57 +13,49 @@ cases:
 - name: ap_0deg
   protocol:
     type: laxity
-    flexion_deg:
-    - 0.0
-    loads:
-      ap_n:
-      - -134.0
-      - -67.0
-      - 67.0
-      - 134.0
-    compression_n: 50.0
+    laxity:
+      format: kneesim-laxity/1
+      name: ap_0deg
+      flexion_deg: [0.0]
+      compression_n: 50.0
+      tests:
+      - {name: ap, load_kind: ap_force, loads: [-134.0, -67.0, 67.0, 134.0]}
   outputs:
   - ap_0deg_m
 - name: ap_90deg
   protocol:
     type: laxity
-    flexion_deg:
-    - 90.0
-    loads:
-      ap_n:
-      - -134.0
-      - -67.0
-      - 67.0
-      - 134.0
-    compression_n: 50.0
+    laxity:
+      format: kneesim-laxity/1
+      name: ap_90deg
+      flexion_deg: [90.0]
+      compression_n: 50.0
+      tests:
+      - {name: ap, load_kind: ap_force, loads: [-134.0, -67.0, 67.0, 134.0]}
   outputs:
   - ap_90deg_m
 - name: ie_0deg
   protocol:
     type: laxity
-    flexion_deg:
-    - 0.0
-    loads:
-      ie_nm:
-      - -10.0
-      - -5.0
-      - 5.0
-      - 10.0
-    compression_n: 50.0
+    laxity:
+      format: kneesim-laxity/1
+      name: ie_0deg
+      flexion_deg: [0.0]
+      compression_n: 50.0
+      tests:
+      - {name: ie, load_kind: ie_torque, loads: [-10.0, -5.0, 5.0, 10.0]}
   outputs:
   - ie_0deg_rad
 - name: ie_90deg
   protocol:
     type: laxity
-    flexion_deg:
-    - 90.0
-    loads:
-      ie_nm:
-      - -10.0
-      - -5.0
-      - 5.0
-      - 10.0
-    compression_n: 50.0
+    laxity:
+      format: kneesim-laxity/1
+      name: ie_90deg
+      flexion_deg: [90.0]
+      compression_n: 50.0
+      tests:
+      - {name: ie, load_kind: ie_torque, loads: [-10.0, -5.0, 5.0, 10.0]}
   outputs:
   - ie_90deg_rad
 inputs:
@@ -169,82 +163,82 @@ inputs:
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.ACL.origin_shift_anatomical_m.anterior
+  target: ligaments.ACL.femur_shift_anatomical_m.anterior
 - name: ACL_femoral_superior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.ACL.origin_shift_anatomical_m.superior
+  target: ligaments.ACL.femur_shift_anatomical_m.superior
 - name: ACL_tibial_anterior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.ACL.insertion_shift_anatomical_m.anterior
+  target: ligaments.ACL.tibia_shift_anatomical_m.anterior
 - name: ACL_tibial_medial_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.ACL.insertion_shift_anatomical_m.medial
+  target: ligaments.ACL.tibia_shift_anatomical_m.medial
 - name: PCL_femoral_anterior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.PCL.origin_shift_anatomical_m.anterior
+  target: ligaments.PCL.femur_shift_anatomical_m.anterior
 - name: PCL_femoral_superior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.PCL.origin_shift_anatomical_m.superior
+  target: ligaments.PCL.femur_shift_anatomical_m.superior
 - name: PCL_tibial_anterior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.PCL.insertion_shift_anatomical_m.anterior
+  target: ligaments.PCL.tibia_shift_anatomical_m.anterior
 - name: PCL_tibial_medial_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.PCL.insertion_shift_anatomical_m.medial
+  target: ligaments.PCL.tibia_shift_anatomical_m.medial
 - name: sMCL_femoral_anterior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.sMCL.origin_shift_anatomical_m.anterior
+  target: ligaments.sMCL.femur_shift_anatomical_m.anterior
 - name: sMCL_femoral_superior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.sMCL.origin_shift_anatomical_m.superior
+  target: ligaments.sMCL.femur_shift_anatomical_m.superior
 - name: sMCL_tibial_anterior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.sMCL.insertion_shift_anatomical_m.anterior
+  target: ligaments.sMCL.tibia_shift_anatomical_m.anterior
 - name: sMCL_tibial_medial_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.sMCL.insertion_shift_anatomical_m.medial
+  target: ligaments.sMCL.tibia_shift_anatomical_m.medial
 - name: LCL_femoral_anterior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.LCL.origin_shift_anatomical_m.anterior
+  target: ligaments.LCL.femur_shift_anatomical_m.anterior
 - name: LCL_femoral_superior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.LCL.origin_shift_anatomical_m.superior
+  target: ligaments.LCL.femur_shift_anatomical_m.superior
 - name: LCL_tibial_anterior_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.LCL.insertion_shift_anatomical_m.anterior
+  target: ligaments.LCL.tibia_shift_anatomical_m.anterior
 - name: LCL_tibial_medial_m
   distribution: normal
   mean: 0.0
   sd: 0.001
-  target: ligaments.LCL.insertion_shift_anatomical_m.medial
+  target: ligaments.LCL.tibia_shift_anatomical_m.medial
 analyses:
 - name: mc
   method: mc
