@@ -265,10 +265,11 @@ class StepParams(NamedTuple):
     body_moment_nm: np.ndarray    # (n_bodies, 3) external, world, about body origins
     hold: np.ndarray              # (5,): enabled, target flexion rad, stiffness N m/rad, damping N m s/rad, limit N m
     hold_axis_femur: np.ndarray   # (3,) unit flexion axis in femur body coordinates
-    relax: np.ndarray             # (2,): kinetic damping on (1) / off (0), viscous rate 1/s
+    relax: np.ndarray             # (2,): 0 off, 1 kinetic damping, 2 quick-min; viscous rate 1/s
     node_mass_kg: np.ndarray      # (n_nodes,)
     wrap_every: np.ndarray        # (1,) int64, increments between wrapped-path refreshes
     contact_margin_m: np.ndarray  # (1,) active-set margin m (0: every sample every increment)
+    pair_normal: np.ndarray       # (n_pairs, 3) area-weighted mean slave normal, slave frame
     mass_scaling: np.ndarray      # (8,): selective on, contact area factor, area floor m^2, membrane segments,
     #                               safety, increments between updates, near-contact distance m, floor radius m
 
@@ -611,9 +612,14 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
     a_pair_int = cact[3]
     A = np.empty((3, 3))
     t = np.empty(3)
-    C2 = np.empty((3, 3))
-    S2 = np.empty((3, 3))
     c = np.empty(3)
+    K6 = np.empty((6, 6))
+    J6 = np.empty((6, 13))
+    KJ = np.empty((6, 13))
+    g6 = np.empty(6)
+    nw = np.empty(3)
+    d = np.empty(3)
+    near_idx = np.empty(cact[9].shape[0], dtype=np.int64)
     for k in range(pair_int.shape[0]):
         m = pair_int[k, 0]
         sl = pair_int[k, 1]
@@ -628,11 +634,11 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
         oy = grid_real[g, 1]
         oz = grid_real[g, 2]
         inv_h = grid_real[g, 4]
+        # first pass: area and centroid of the near-contact samples (world)
         s0 = 0.0
         for i in range(3):
             c[i] = 0.0
-            for j in range(3):
-                C2[i, j] = 0.0
+        n_near = 0
         for cl in range(a_pair_int[k, 4], a_pair_int[k, 5]):
             for qq in range(a_cluster_patch_start[cl], a_cluster_patch_start[cl + 1]):
                 for n in range(a_patch_sample_start[qq], a_patch_sample_start[qq + 1]):
@@ -647,57 +653,93 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
                     if phi > near:
                         continue
                     ar = a_sample_real[n, 6]
-                    for i in range(3):
-                        x[i] = p[sl, i] + R[sl, i, 0] * sx + R[sl, i, 1] * sy + R[sl, i, 2] * sz
+                    near_idx[n_near] = n
+                    n_near += 1
                     s0 += ar
                     for i in range(3):
-                        c[i] += ar * x[i]
-                        for j in range(3):
-                            C2[i, j] += ar * x[i] * x[j]
-        if s0 > 0.0:
-            for i in range(3):
-                c[i] /= s0
-            for i in range(3):
-                for j in range(3):
-                    C2[i, j] -= s0 * c[i] * c[j]
-            for i in range(3):
-                x[i] = c[i]
-        else:
-            for i in range(3):
-                x[i] = p[sl, i] + R[sl, i, 0] * pair_real[k, 3] + R[sl, i, 1] * pair_real[k, 4] \
-                    + R[sl, i, 2] * pair_real[k, 5]
-                for j in range(3):
-                    C2[i, j] = 0.0
-        area = max(area_factor * s0, area_floor)
-        # a contact that closes between updates: the floor area as a disc of radius floor_radius
-        rot_floor = area_floor * ms[7] * ms[7] / 2.0
+                        c[i] += ar * (p[sl, i] + R[sl, i, 0] * sx + R[sl, i, 1] * sy + R[sl, i, 2] * sz)
         slope = pair_real[k, 0] / pair_real[k, 1]
         if pair_int[k, 3] == 1:
             ratio = min(ws.stats[k, ct.STAT_MAX_PENETRATION] / pair_real[k, 1], cap)
             slope = slope / (1.0 - ratio)
-        kn = slope * area
-        # isotropic spring cloud about its centroid: rotational stiffness slope (tr C2 I - C2)
-        tr = C2[0, 0] + C2[1, 1] + C2[2, 2]
+        for i in range(6):
+            for j in range(6):
+                K6[i, j] = 0.0
+        # the pair's mean normal (slave frame -> world): direction of the floor stiffness
+        nb0 = prm.pair_normal[k, 0]
+        nb1 = prm.pair_normal[k, 1]
+        nb2 = prm.pair_normal[k, 2]
+        if s0 > 0.0:
+            for i in range(3):
+                c[i] /= s0
+            for i in range(3):
+                x[i] = c[i]
+            # exact stiffness of the normal springs of the near samples, about the centroid
+            kfac = slope * area_factor
+            nb0 = 0.0
+            nb1 = 0.0
+            nb2 = 0.0
+            for e in range(n_near):
+                n = near_idx[e]
+                sx = a_sample_real[n, 0]
+                sy = a_sample_real[n, 1]
+                sz = a_sample_real[n, 2]
+                ar = a_sample_real[n, 6]
+                nb0 += ar * a_sample_real[n, 3]
+                nb1 += ar * a_sample_real[n, 4]
+                nb2 += ar * a_sample_real[n, 5]
+                for i in range(3):
+                    nw[i] = R[sl, i, 0] * a_sample_real[n, 3] + R[sl, i, 1] * a_sample_real[n, 4] \
+                        + R[sl, i, 2] * a_sample_real[n, 5]
+                    d[i] = p[sl, i] + R[sl, i, 0] * sx + R[sl, i, 1] * sy + R[sl, i, 2] * sz - c[i]
+                g6[0] = nw[0]
+                g6[1] = nw[1]
+                g6[2] = nw[2]
+                g6[3] = d[1] * nw[2] - d[2] * nw[1]
+                g6[4] = d[2] * nw[0] - d[0] * nw[2]
+                g6[5] = d[0] * nw[1] - d[1] * nw[0]
+                kk = kfac * ar
+                for i in range(6):
+                    for j in range(6):
+                        K6[i, j] += kk * g6[i] * g6[j]
+        else:
+            for i in range(3):
+                x[i] = p[sl, i] + R[sl, i, 0] * pair_real[k, 3] + R[sl, i, 1] * pair_real[k, 4] \
+                    + R[sl, i, 2] * pair_real[k, 5]
+        # floor: a contact of area_floor closing along the mean normal, rocking as a disc
+        nn_ = math.sqrt(nb0 * nb0 + nb1 * nb1 + nb2 * nb2)
+        for i in range(3):
+            nw[i] = (R[sl, i, 0] * nb0 + R[sl, i, 1] * nb1 + R[sl, i, 2] * nb2) / max(nn_, 1e-300)
+        kfl = slope * max(area_floor - area_factor * s0, 0.0)
+        rot_floor = kfl * ms[7] * ms[7] / 2.0
+        # isotropic share: normals vary over a patch and between updates
+        kiso = ms[8] * (slope * area_factor * s0 + kfl)
         for i in range(3):
             for j in range(3):
-                S2[i, j] = slope * (area_factor * ((tr if i == j else 0.0) - C2[i, j])
-                                    + (rot_floor if i == j else 0.0)) / wa2
+                K6[i, j] += kfl * nw[i] * nw[j] + (kiso if i == j else 0.0)
+                K6[3 + i, 3 + j] += rot_floor * ((1.0 if i == j else 0.0) - nw[i] * nw[j])
         normal_force = ws.stats[k, ct.STAT_NORMAL_FORCE]
         c_fr = pair_real[k, 2] * normal_force / v_scale
         _point_jacobians(rig, ws.Lax, ws.Lorg, sl, x, pc, Jt, Jr)
         _point_jacobians(rig, ws.Lax, ws.Lorg, m, x, pc, Jt2, Jr2)
         for i in range(3):
             for j in range(13):
-                Jt[i, j] -= Jt2[i, j]
-                Jr[i, j] -= Jr2[i, j]
-        _add_outer(madd, kn / wa2 + c_fr * cfac, Jt, 3)
-        # madd += Jr^T S2 Jr
-        for i in range(3):
+                J6[i, j] = Jt[i, j] - Jt2[i, j]
+                J6[3 + i, j] = Jr[i, j] - Jr2[i, j]
+        # madd += J6^T K6 J6 / wa2 + friction damping (isotropic) dt / (2 safety)
+        for i in range(6):
             for j in range(13):
-                Jr2[i, j] = S2[i, 0] * Jr[0, j] + S2[i, 1] * Jr[1, j] + S2[i, 2] * Jr[2, j]
+                acc = 0.0
+                for l in range(6):
+                    acc += K6[i, l] * J6[l, j]
+                KJ[i, j] = acc / wa2
         for a_ in range(13):
             for b_ in range(13):
-                madd[a_, b_] += Jr[0, a_] * Jr2[0, b_] + Jr[1, a_] * Jr2[1, b_] + Jr[2, a_] * Jr2[2, b_]
+                acc = 0.0
+                for i in range(6):
+                    acc += J6[i, a_] * KJ[i, b_]
+                madd[a_, b_] += acc
+        _add_outer(madd, c_fr * cfac, J6, 3)
     # ligament fibres along their chords
     fibre_is_membrane = largs[12]
     ob = largs[13]
@@ -913,7 +955,23 @@ def _advance(rig, cargs, cact, cref, largs, prm, cmd, n_steps, q, qd, pc, pq, pv
                 pw_sum += 0.5 * hstep * (p_old[k] + p_new[k])
             work[W_RELAX] += (ke_new - ke_old) - pw_sum
         clock[1] = dt
-        if prm.relax[0] > 0.5:
+        if prm.relax[0] > 1.5:
+            # quick-min per coordinate: stop each rate that opposes its acceleration
+            ke_before = _quad_form(M13, u13) + _kinetic_nodes(node_mass, nv)
+            for j in range(13):
+                if u13[j] * a13[j] < 0.0:
+                    u13[j] = 0.0
+            for j in range(7):
+                qd[j] = u13[j]
+            for i in range(3):
+                pv[i] = u13[7 + i]
+                pw[i] = u13[10 + i]
+            for n in range(n_nodes):
+                for i in range(3):
+                    if nv[n, i] * ws.node_f[n, i] < 0.0:
+                        nv[n, i] = 0.0
+            work[W_RELAX] += _quad_form(M13, u13) + _kinetic_nodes(node_mass, nv) - ke_before
+        elif prm.relax[0] > 0.5:
             ke = _quad_form(M13, u13) + _kinetic_nodes(node_mass, nv)
             if ke < clock[2]:
                 work[W_RELAX] -= ke
@@ -1004,7 +1062,8 @@ class ModelOptions:
         ``contact_near_m`` of the master (isotropic springs of ``dp/dd`` per area), area times
         ``contact_area_factor``, at least ``contact_area_floor_m2`` (and a rocking stiffness
         of that floor area as a disc of ``contact_floor_radius_m``), so a contact closing
-        between updates is covered
+        between updates is covered; ``contact_isotropic_share`` of that stiffness is added in
+        every direction (normals vary over a patch and between updates)
     mass_update_every : int, increments between updates of the selective added mass
     contact_area_m2 : float, m^2, loaded contact area per pair assumed by the stiffness estimate
     expected_normal_force_n : float, N, normal force per pair for the friction-damping estimate
@@ -1018,6 +1077,12 @@ class ModelOptions:
         representation (calibration phase I uses 'spring'); None keeps each bundle's own
     membrane : MembraneParams or None, sheet parameters (None: defaults with node masses
         scaled for the increment)
+    settle_dt_s : float or None, s, increment of ``settle`` (dynamic relaxation: the masses
+        are fictitious, so the selective scaling is made for this larger increment and the
+        membrane node masses scaled to match; None: ``dt_s``)
+    settle_damping : str, ``'kinetic'`` (default: every rate zeroed at each peak of the total
+        kinetic energy, Cundall) or ``'quick_min'`` (each generalized rate stopped when it
+        opposes its acceleration; about 2x more increments on the laxity curve)
     wrap_update_every : int, increments between wrapped-path refreshes (1: every increment)
     contact_active_margin_m : float or None, m, contact active set: only slave samples whose
         (trilinear) distance to the master was below this margin at the last selection are
@@ -1036,6 +1101,7 @@ class ModelOptions:
     contact_area_floor_m2: float = 2e-4
     contact_floor_radius_m: float = 0.015
     contact_near_m: float = 5e-5
+    contact_isotropic_share: float = 0.25
     mass_update_every: int = 5
     contact_area_m2: float = 4e-4
     expected_normal_force_n: float = 1500.0
@@ -1043,8 +1109,10 @@ class ModelOptions:
     contact_options: Mapping = field(default_factory=dict)
     ligament_representation: str | None = None
     membrane: MembraneParams | None = None
-    wrap_update_every: int = 20
-    contact_active_margin_m: float | None = 3e-4
+    settle_dt_s: float | None = 2e-3
+    settle_damping: str = "kinetic"
+    wrap_update_every: int = 50
+    contact_active_margin_m: float | None = 1.5e-4
     hold_stiffness_n_m_per_rad: float = 2000.0
     hold_damping_n_m_s_per_rad: float = 2.0
     hold_moment_limit_n_m: float = 50.0
@@ -1061,6 +1129,8 @@ class ModelOptions:
                              f"None or one of {lg.REPRESENTATIONS}")
         if int(self.wrap_update_every) < 1:
             raise ValueError(f"ModelOptions.wrap_update_every: must be >= 1, got {self.wrap_update_every}")
+        if self.settle_damping not in ("quick_min", "kinetic"):
+            raise ValueError(f"ModelOptions.settle_damping: {self.settle_damping!r} not 'quick_min' or 'kinetic'")
         if self.mass_scaling not in ("selective", "fixed"):
             raise ValueError(f"ModelOptions.mass_scaling: {self.mass_scaling!r} not 'selective' or 'fixed'")
         if not self.friction_velocity_scale_m_per_s > 0:
@@ -1156,6 +1226,12 @@ class KneeModel:
         full = self.contact.kernel_args
         self._cact = tuple(a if i in (0, 1, 2, 4, 10) else np.array(a, copy=True) for i, a in enumerate(full))
         self._cref = np.full((self.contact.n_pairs, 12), np.nan)
+        cm = self.contact
+        self._pair_normal = np.zeros((cm.n_pairs, 3))
+        for k in range(cm.n_pairs):
+            s0, s1 = cm.pair_sample_start[k], cm.pair_sample_start[k + 1]
+            nrm = np.sum(cm.sample_normal[s0:s1] * cm.sample_area_m2[s0:s1, None], axis=0)
+            self._pair_normal[k] = nrm / max(np.linalg.norm(nrm), 1e-12)
         self.mode = self.rig.mode.copy()
         self._fixed_added = np.zeros(13)
         self._madd = np.zeros((13, 13))
@@ -1248,13 +1324,16 @@ class KneeModel:
         return np.concatenate([self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
                                self.patella_w, self.act.ravel(), self.node_x.ravel(), self.node_v.ravel()])
 
-    def _params(self, *, mode=None, body_force=None, body_moment=None, hold=None, relax=(0.0, 0.0)):
+    def _params(self, *, mode=None, body_force=None, body_moment=None, hold=None, relax=(0.0, 0.0), dt_s=None):
         hold_arr = np.zeros(5)
         if hold is not None:
             hold_arr[:] = (1.0, hold, self.options.hold_stiffness_n_m_per_rad, self.options.hold_damping_n_m_s_per_rad,
                            self.options.hold_moment_limit_n_m)
+        node_mass = self.ligaments.node_mass_kg
+        if dt_s is not None and dt_s > self.ligaments.stable_time_step_s:
+            node_mass = node_mass * (dt_s / self.ligaments.stable_time_step_s) ** 2
         return StepParams(
-            dt_s=self._dt,
+            dt_s=self._dt if dt_s is None else np.array([float(dt_s)]),
             mode=self.mode if mode is None else np.ascontiguousarray(mode, dtype=np.int64),
             added_mass=self._fixed_added,
             body_force_n=np.zeros((B.N_BODIES, 3)) if body_force is None else body_force,
@@ -1262,15 +1341,16 @@ class KneeModel:
             hold=hold_arr,
             hold_axis_femur=np.ascontiguousarray(self.frames.T_femur_anat[:3, 1]),
             relax=np.array(relax, dtype=np.float64),
-            node_mass_kg=self.ligaments.node_mass_kg,
+            node_mass_kg=node_mass,
             wrap_every=np.array([int(self.options.wrap_update_every)], dtype=np.int64),
             contact_margin_m=np.array([float(self.options.contact_active_margin_m or 0.0)]),
+            pair_normal=self._pair_normal,
             mass_scaling=np.array([1.0 if (self.options.mass_scaling == "selective"
                                            and self.options.mass_scaling_dt_s is not None) else 0.0,
                                    self.options.contact_area_factor, self.options.contact_area_floor_m2,
                                    float(self.ligaments.membrane.n_segments), self.options.safety,
                                    float(self.options.mass_update_every), self.options.contact_near_m,
-                                   self.options.contact_floor_radius_m]))
+                                   self.options.contact_floor_radius_m, self.options.contact_isotropic_share]))
 
     # ---------------------------------------------------------- stable increment
 
@@ -1514,8 +1594,12 @@ class KneeModel:
                 raise ValueError(f"body_loads.frame: {load.frame!r} not 'world' or 'body'")
             F[b] += f
             M[b] += m + np.cross(R[b] @ np.asarray(load.point_m, dtype=np.float64), f)
+        dt_relax = self.options.settle_dt_s if self.options.settle_dt_s is not None else self.dt_s
+        if self.options.mass_scaling != "selective" or self.options.mass_scaling_dt_s is None:
+            dt_relax = self.dt_s     # only the selective scaling follows the increment
         prm = self._params(mode=mode, body_force=F, body_moment=M, hold=hold_flexion_rad,
-                           relax=(1.0, viscous_rate_per_s))
+                           relax=(2.0 if self.options.settle_damping == "quick_min" else 1.0, viscous_rate_per_s),
+                           dt_s=dt_relax)
         self._zero_velocities()
         self.clock[1] = 0.0
         self.clock[2] = 0.0

@@ -1,0 +1,176 @@
+"""KneeModel on the bundled ps_tka in the full KKS rig: equilibrium, laxity, deep knee bend.
+
+Numbers measured on this machine are in the report of the commit that added
+these tests; the assertions are the physical requirements with stated
+tolerances.
+"""
+
+import os
+import sys
+import time
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, os.path.dirname(__file__))
+import test_model_knee as kf  # noqa: E402
+from knee_solver.core import contact as ct
+from knee_solver.core import ligament as lg
+from knee_solver.core import model as km
+from knee_solver.core import rig as rg
+from knee_solver.core.bodies import BODY_INDEX
+from knee_solver.core.specimen import bundled_specimen_path, load_specimen
+
+PATELLA = BODY_INDEX["patella"]
+LAXITY_FLEXION_RAD = np.radians(30.0)
+
+
+@pytest.fixture(scope="module")
+def specimen():
+    return load_specimen(bundled_specimen_path("ps_tka"))
+
+
+@pytest.fixture(scope="module")
+def model(specimen):
+    return km.KneeModel(specimen, rg.load_rig_config())
+
+
+def laxity_loads(m, ie_torque_nm):
+    """Passive laxity: 50 N total compressive hip load (sled weight carried), 20 N quadriceps
+    tone, ankle flexion torque and M-L load zero, I-E torque applied; flexion held."""
+    Mm, h = np.zeros((7, 7)), np.zeros(7)
+    rg.rig_dynamics(m.rig, np.zeros(7), np.zeros(7), Mm, h)
+    return dict(hip_is=-50.0 + h[0], quadriceps=20.0, ankle_flexion=0.0, ankle_ml=0.0, ankle_ie=ie_torque_nm)
+
+
+def settle_laxity(m, ie_torque_nm, max_iterations=20000):
+    return m.settle(modes={"quadriceps": "load"}, loads=laxity_loads(m, ie_torque_nm),
+                    hold_flexion_rad=LAXITY_FLEXION_RAD, force_tol_n=0.5, moment_tol_nm=0.05,
+                    kinetic_energy_tol_j=1e-5, max_iterations=max_iterations)
+
+
+def _hold_moment(m, hold_target_rad):
+    """The flexion hold as an external load, from its definition (ModelOptions)."""
+    R, p, _, _ = m.body_states()
+    a = m.frames.T_femur_anat[:3, 1]
+    e1 = R[0] @ a
+    xt = (R[0].T @ R[1])[:, 0]
+    ref = np.array([1.0, 0.0, 0.0]) - a[0] * a
+    ref /= np.linalg.norm(ref)
+    xt = xt - (xt @ a) * a
+    ang = np.arctan2(np.cross(ref, xt) @ a, ref @ xt)
+    hm = np.clip(-m.options.hold_stiffness_n_m_per_rad * (ang - hold_target_rad),
+                 -m.options.hold_moment_limit_n_m, m.options.hold_moment_limit_n_m)
+    M = np.zeros((4, 3))
+    M[1] += hm * e1
+    M[0] -= hm * e1
+    return M
+
+
+def test_settled_laxity_state_is_in_static_equilibrium(model):
+    """After settling at 30 deg under 5 N m I-E torque: the net force and moment on the free
+    patella and the net generalized force on every free rig coordinate vanish (0.5 N,
+    0.05 N m), recomputed here from the public force functions, not the step kernel."""
+    m = model
+    m.reset()
+    settle_laxity(m, 0.0)
+    res = settle_laxity(m, 5.0)
+    assert res.converged, res.message
+    R, p, v, w = m.body_states()
+    v[:] = 0.0
+    w[:] = 0.0
+    Fc, Mc, _ = ct.contact_wrenches(m.contact, R, p, v, w)
+    lr = lg.ligament_wrenches(m.ligaments, R, p, v, w, m.node_x)
+    F = Fc + lr.body_force_n
+    M = Mc + lr.body_moment_n_m
+    net_f = F[PATELLA] + m.rig.patella_mass_kg[0] * m.rig.gravity_m_per_s2
+    net_m = M[PATELLA] + np.cross(p[PATELLA] - m.patella_com_m, F[PATELLA])
+    assert np.max(np.abs(net_f)) < 0.5
+    assert np.max(np.abs(net_m)) < 0.05
+    Q = np.zeros(7)
+    rg.rig_project_wrench(m.rig, m.q, F, M + _hold_moment(m, LAXITY_FLEXION_RAD), p, Q)
+    mode = m.mode.copy()
+    mode[rg.CHANNEL_INDEX["quadriceps"]] = rg.MODE_LOAD
+    load = np.zeros(7)
+    rg.actuator_generalized_forces(m.rig, mode, m.q, np.zeros(7), m.act, Q, load)
+    Mm, h = np.zeros((7, 7)), np.zeros(7)
+    rg.rig_dynamics(m.rig, m.q, np.zeros(7), Mm, h)
+    r = Q - h
+    prismatic = [j for j in range(7) if m.rig.jtype[j] == 1]
+    revolute = [j for j in range(7) if m.rig.jtype[j] == 0]
+    assert np.max(np.abs(r[prismatic])) < 0.5, r
+    assert np.max(np.abs(r[revolute])) < 0.05, r
+    assert abs(m.tibiofemoral().flexion_rad[0] - LAXITY_FLEXION_RAD) < np.radians(3.0)
+
+
+def test_internal_external_laxity_curve_is_monotonic_and_plausible(model):
+    """1..10 N m internal and external at 30 deg: rotation grows monotonically with torque;
+    a PS TKA under 10 N m each way has an envelope of a few tens of degrees. The curve is
+    fast after compilation (measured ~1 s for 10 levels on one shared core; asserted < 10 s)."""
+    m = model
+    m.reset()
+    settle_laxity(m, 0.0)
+    ie0 = m.tibiofemoral().internal_rad[0]
+    curves = {}
+    for sign in (1.0, -1.0):
+        settle_laxity(m, 0.0)
+        t0 = time.perf_counter()
+        rot = []
+        for torque in range(1, 11):
+            res = settle_laxity(m, sign * torque)
+            assert res.converged, (sign * torque, res.message)
+            rot.append(np.degrees(m.tibiofemoral().internal_rad[0] - ie0))
+        curves[sign] = (np.array(rot), time.perf_counter() - t0)
+    internal, t_int = curves[1.0]
+    external, t_ext = curves[-1.0]
+    assert np.all(np.diff(internal) > 0.0) and internal[0] > 0.0
+    assert np.all(np.diff(external) < 0.0) and external[0] < 0.0
+    envelope = internal[-1] - external[-1]
+    assert 10.0 < envelope < 60.0, (internal, external)
+    assert t_int < 10.0 and t_ext < 10.0
+
+
+def test_contact_active_set_gives_exactly_the_full_evaluation(specimen):
+    """The active set only skips samples the full kernel would skip: bitwise equal states."""
+    cfg = rg.load_rig_config()
+    a = km.KneeModel(specimen, cfg)
+    b = km.KneeModel(specimen, cfg, km.ModelOptions(contact_active_margin_m=None))
+    ra = kf.deep_knee_bend(a, duration_s=12.0, max_ticks=40, record_every_ticks=20)
+    rb = kf.deep_knee_bend(b, duration_s=12.0, max_ticks=40, record_every_ticks=20)
+    np.testing.assert_array_equal(a.state_vector(), b.state_vector())
+    np.testing.assert_array_equal(ra["contact_n"], rb["contact_n"])
+    out = a.outputs()["contact"]
+    assert out["lateral"].normal_force_n > 10.0 and out["patellofemoral"].normal_force_n > 10.0
+
+
+def test_deep_knee_bend_reaches_deep_flexion_and_returns(specimen):
+    """KKS deep knee bend, 12 s, 200 N total hip load, ankle loads under PI control at zero,
+    quadriceps travel from a flexion loop: flexion 10 -> >= 100 deg -> back within 5 deg,
+    no divergence, quasi-static (kinetic energy < 1 J), ankle I-E torque and M-L load within
+    0.01 N m / 0.1 N of zero, energy balance error < 1 % of the work done."""
+    m = km.KneeModel(specimen, rg.load_rig_config())
+    r = kf.deep_knee_bend(m, duration_s=12.0, hip_load_n=-200.0, low_deg=10.0, high_deg=105.0)
+    flex = np.degrees(r["flexion_rad"])
+    assert np.all(np.isfinite(r["q"]))
+    assert flex.max() >= 100.0
+    assert abs(flex[-1] - 10.0) < 5.0
+    assert np.max(r["kinetic_j"]) < 1.0
+    ie = r["load"][:, rg.CHANNEL_INDEX["ankle_ie"]]
+    ml = r["load"][:, rg.CHANNEL_INDEX["ankle_ml"]]
+    assert np.max(np.abs(ie)) < 0.01 and np.max(np.abs(ml)) < 0.1
+    e = m.outputs()["energy_j"]
+    work = sum(abs(e[k]) for k in km.W_NAMES)
+    assert abs(e["balance_error"]) < 0.01 * work
+    # lateral tibiofemoral and patellofemoral contact throughout
+    assert np.min(r["contact_n"][:, 1]) > 10.0 and np.min(r["contact_n"][5:, 2]) > 10.0
+
+
+def test_deep_knee_bend_is_deterministic(specimen):
+    cfg = rg.load_rig_config()
+    runs = []
+    for _ in range(2):
+        m = km.KneeModel(specimen, cfg)
+        r = kf.deep_knee_bend(m, duration_s=12.0, max_ticks=40)
+        runs.append((m.state_vector(), r["flexion_rad"], m.work.copy()))
+    for x, y in zip(runs[0], runs[1]):
+        np.testing.assert_array_equal(x, y)
