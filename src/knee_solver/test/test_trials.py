@@ -174,3 +174,63 @@ def test_laxity_trial_reuses_the_built_model_and_a_stiffer_acl_reduces_anterior_
     stiff = ap({"ligaments": {"ACL": {"stiffness_scale": 3.0}}})
     assert runner.n_builds == 1
     assert base > 0.0 and stiff < base
+
+
+def test_sweep_measure_gives_each_angle_half_the_gap_to_its_neighbours():
+    from knee_solver.core.trials import _sweep_measure
+
+    a = np.radians([0.0, 10.0, 20.0, 40.0])
+    assert _sweep_measure(a, np.array([False, True, True, False])) == pytest.approx(np.radians(10 + 15), rel=1e-12)
+    assert _sweep_measure(a, np.ones(4, dtype=bool)) == pytest.approx(np.radians(40.0), rel=1e-12)
+    assert _sweep_measure(a, np.zeros(4, dtype=bool)) == 0.0
+
+
+def test_segment_distance_is_the_euclidean_distance_to_the_closest_segment_point():
+    from knee_solver.core.trials import _segment_distance
+
+    a, b = np.zeros(3), np.array([1.0, 0.0, 0.0])
+    pts = np.array([[0.5, 2.0, 0.0], [-3.0, 4.0, 0.0], [2.0, 0.0, 0.0]])
+    np.testing.assert_allclose(_segment_distance(pts, a, b), [2.0, 5.0, 1.0], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("overrides, field", [
+    ({"loads": {"quadriceps_share": {"VMO": 1.2}}}, "overrides_yaml.loads.quadriceps_share.VMO: must be in [0, 1)"),
+    ({"loads": {"quadriceps_share": {"VLO": 0.1}}}, "overrides_yaml.loads.quadriceps_share: only 'VMO'"),
+    ({"loads": {"hip": 1.0}}, "overrides_yaml.loads: pf_squat supports only 'quadriceps_share'"),
+])
+def test_pf_squat_load_share_errors_name_the_field_before_any_model_is_built(overrides, field, monkeypatch):
+    from knee_solver.core import trials as T
+
+    def no_model(*a, **k):
+        raise AssertionError("a model was built for a bad request")
+
+    monkeypatch.setattr(T.TrialRunner, "_model", no_model)
+    o = run({"type": "pf_squat", "flexion_deg": [0.0]}, overrides, specimen="ps_tka")
+    assert o.status == "bad_input" and field in o.message, o.message
+
+
+def test_moved_component_rebuilds_the_contact_model_once_per_placement_and_only_then():
+    """Ligament-only overrides reuse the base contact model; a patellar component placement builds one
+    contact model (cached for the next trial with the same placement) whose PF samples moved rigidly
+    and whose femoral SDF is the base one (master unmoved)."""
+    runner = TrialRunner()
+    req = lambda ov: parse_request(specimen="ps_tka", protocol={"type": "pf_squat"}, overrides=ov)  # noqa: E731
+    base = runner._model(req({}), {})
+    lig = runner._model(req({"ligaments": {"PT": {"stiffness_scale": 1.1}}}), {})
+    assert lig.contact is base.contact and runner.n_contact_builds == 0
+    ov = {"components": {"patellar_component": {"shift_anatomical_m": {"superior": 0.002}}}}
+    moved = runner._model(req(ov), {})
+    again = runner._model(req(ov), {})
+    assert runner.n_contact_builds == 1 and again.contact is moved.contact is not base.contact
+    c0, c1 = base.contact, moved.contact
+    k = c0.pair_names.index("patellofemoral")
+    s0 = c0.sample_point_m[c0.pair_sample_start[k]:c0.pair_sample_start[k + 1]]
+    s1 = c1.sample_point_m[c1.pair_sample_start[k]:c1.pair_sample_start[k + 1]]
+    from knee_solver.core import kinematics as kin
+
+    sup = kin.anatomical_frames_from_specimen(base.specimen).T_patella_anat[:3, 2]
+    np.testing.assert_allclose(np.sort(s1 @ sup) - np.sort(s0 @ sup), 0.002, atol=1e-12)
+    np.testing.assert_array_equal(c1.grid_values_m, c0.grid_values_m)
+    t = c0.pair_names.index("tf_medial")
+    np.testing.assert_array_equal(c1.sample_point_m[c1.pair_sample_start[t]:c1.pair_sample_start[t + 1]],
+                                  c0.sample_point_m[c0.pair_sample_start[t]:c0.pair_sample_start[t + 1]])

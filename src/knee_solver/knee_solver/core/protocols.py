@@ -443,11 +443,16 @@ def _load_vector(model, kind: str, value: float):
     return BodyLoad("tibia", value * x, zero, T[:3, 3].copy(), frame="body")
 
 
-def _hip_command_n(model, protocol: LaxityProtocol) -> float:
-    """hip_is force: -compression, plus the hip-side weight when gravity is on."""
+def hip_command_n(model, compression_n: float) -> float:
+    """hip_is load command (N) that makes the knee carry ``compression_n``: minus the compression,
+    plus the hip-side link weight when the model has gravity."""
     g = np.asarray(model.rig.gravity_m_per_s2, dtype=np.float64)
     weight = float(np.linalg.norm(g)) * float(np.sum(np.asarray(model.rig.link_mass_kg)[:3]))
-    return -protocol.compression_n + weight
+    return -float(compression_n) + weight
+
+
+def _hip_command_n(model, protocol: LaxityProtocol) -> float:
+    return hip_command_n(model, protocol.compression_n)
 
 
 def _response(model, kind: str) -> float:

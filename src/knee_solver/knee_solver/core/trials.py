@@ -427,7 +427,7 @@ def _positive_list(proto: Mapping, key: str, default: Sequence[float]) -> np.nda
     return np.array([_number(e, f"protocol.{key}") for e in v], dtype=np.float64)
 
 
-_SETTLE_KEYS = ("force_tol_n", "moment_tol_nm", "max_iterations")
+_SETTLE_KEYS = ("force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j", "max_iterations")
 
 
 def _settle_kwargs(proto: Mapping) -> dict:
@@ -515,19 +515,18 @@ def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.linalg.norm(points - (a + t[:, None] * d), axis=1)
 
 
-def fibre_paths(model, bundle: str) -> list[np.ndarray]:
-    """Current path polylines of a bundle's spring fibres, world frame.
+def fibre_paths(model, ligament: str) -> list[np.ndarray]:
+    """Current path polylines of a ligament's spring fibres, world frame.
 
     Each is (n_points, 3) float64, m: origin, wrap tangent points, insertion
     (the arcs over analytic wrapping surfaces replaced by their chords).
     """
-    from . import bodies as B
     from .wrapping import SURFACE_KINDS, wrap_path
 
     L = model.ligaments
-    if bundle not in L.bundle_names:
+    if ligament not in L.bundle_names:
         return []
-    bd = L.bundle_names.index(bundle)
+    bd = L.bundle_names.index(ligament)
     R, p, _, _ = model.body_states()
     kinds = {v: k for k, v in SURFACE_KINDS.items()}
     rows = L.wrap_surface_index[L.bundle_wrap_start[bd]:L.bundle_wrap_start[bd] + L.bundle_wrap_count[bd]]
@@ -553,7 +552,6 @@ def fibre_paths(model, bundle: str) -> list[np.ndarray]:
         P = R[bo] @ L.fibre_origin_m[f] + p[bo]
         Q = R[bi] @ L.fibre_insertion_m[f] + p[bi]
         out.append(wrap_path(P, Q, surfs).points_m)
-    assert B.N_BODIES == R.shape[0]
     return out
 
 
@@ -586,15 +584,15 @@ def _femoral_surface(model, base_specimen, moved_specimen, overrides):
     return grid, np.ascontiguousarray(edge), name
 
 
-def _tendon_measures(model, bundle: str, grid, edge_m: np.ndarray, spacing_m: float = 5e-4):
-    """(min distance of the bundle's paths to the box edge m, min femoral clearance m) at the current pose."""
+def _tendon_measures(model, ligaments: Sequence[str], grid, edge_m: np.ndarray, spacing_m: float = 5e-4):
+    """(min distance of the ligaments' paths to the box edge m, min femoral clearance m) at the current pose."""
     from . import sdf
 
     R, p, _, _ = model.body_states()
     Rf, pf = R[0], p[0]
     box = math.inf
     clear = math.inf
-    for path in fibre_paths(model, bundle):
+    for path in [q for name in ligaments for q in fibre_paths(model, name)]:
         loc = (path - pf) @ Rf  # femur body frame
         for a, b in zip(loc[:-1], loc[1:]):
             box = min(box, float(_segment_distance(edge_m, a, b).min()))
@@ -626,8 +624,10 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     tendon_contact_tol_m: 0.0005}``.
 
     At each flexion angle (in order, each settle starting from the previous
-    one) the knee is settled with flexion held, the quadriceps loaded and a
-    tibiofemoral compression on the tibia along its long axis.
+    one) the knee is settled with flexion held, the quadriceps channel and
+    the hip sled in load mode (the sled carrying the tibiofemoral
+    compression, its link weight compensated as in the laxity protocols) and
+    every other rig channel free, so the knee keeps six degrees of freedom.
 
     VMO share (``overrides.loads.quadriceps_share.VMO``, 0 <= share < 1,
     default 0): the bundled specimens' quadriceps tendon has only RF and VI
@@ -658,7 +658,9 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
       most ``tendon_contact_tol_m`` (default 0.5 mm; each sweep angle owns
       half the gap to its neighbours).
     """
+    from . import rig as rg
     from .model import BodyLoad
+    from .protocols import hip_command_n
 
     _check_keys(proto, "pf_squat")
     flex = _positive_list(proto, "flexion_deg", list(range(0, 121, 10)))
@@ -691,20 +693,23 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
                    - math.sin(vmo_post) * Af[:, 0])
     lm = ctx.specimen().bodies["patella"].landmarks_m
     vmo_point = 0.5 * (np.asarray(lm["superior_pole"]) + np.asarray(lm["medial_border"]))
-    tendons = [b for b in TENDONS if b in model.ligaments.bundle_names]
+    members = {b: [lg.name for lg in ctx.specimen().ligaments if lg.bundle == b] for b in TENDONS}
+    tendons = [b for b in TENDONS if members[b]]
     if tendons:
         grid, edge, _ = _femoral_surface(model, ctx.base_specimen(), ctx.specimen(), ctx.request.overrides)
     cols = {k: np.empty(flex.size) for k in PF_OUTPUTS}
     tcols = {(b, k): np.empty(flex.size) for b in tendons for k in ("box", "clear")}
+    modes = {c: "free" for c in rg.CHANNELS}
+    modes["hip_is"] = modes["quadriceps"] = "load"
+    hip = hip_command_n(model, comp)
     for i, f_deg in enumerate(flex):
         ctx.check()
         R, _, _, _ = model.body_states()
-        tib = R[1] @ np.asarray(frames.T_tibia_anat)[:3, :3]
-        body_loads = [BodyLoad("tibia", force_n=comp * tib[:, 2])]
+        body_loads = []
         if share > 0.0:
             body_loads.append(BodyLoad("patella", force_n=share * quad * (R[0] @ u_vmo_femur), point_m=vmo_point))
-        r = model.settle(hold_flexion_rad=math.radians(float(f_deg)), modes={"quadriceps": "load"},
-                         loads={"quadriceps": (1.0 - share) * quad}, body_loads=body_loads, **kw)
+        r = model.settle(hold_flexion_rad=math.radians(float(f_deg)), modes=modes,
+                         loads={"hip_is": hip, "quadriceps": (1.0 - share) * quad}, body_loads=body_loads, **kw)
         _settle_ok(r, f"pf_squat at {f_deg:g} deg")
         o = model.outputs()
         pf, tf = o["patellofemoral"], o["tibiofemoral"]
@@ -714,7 +719,7 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
         cols["pf_shift_lateral_m"][i] = pf.shift_lateral_m[0]
         cols["tf_flexion_rad"][i] = tf.flexion_rad[0]
         for b in tendons:
-            tcols[(b, "box")][i], tcols[(b, "clear")][i] = _tendon_measures(model, b, grid, edge)
+            tcols[(b, "box")][i], tcols[(b, "clear")][i] = _tendon_measures(model, members[b], grid, edge)
         ctx.progress((i + 1) / flex.size)
     out = {k: _finite(k, v) for k, v in cols.items()}
     for b in tendons:

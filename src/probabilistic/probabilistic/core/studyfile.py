@@ -23,9 +23,12 @@ Form (YAML)::
       - {name: doe, method: full_factorial}
     report: {compare: [domed, anatomic], points_deg: [0, 10, ...]}
 
-A target is a dotted path into the trial's overrides (``knee_solver.core.trials``):
-``ligaments.<ligament or bundle>.<field>[.<axis>]`` or ``inputs.<name>`` (the
-analytic protocol; the default target when absent). The sampled value of the
+A target is a dotted path into the trial's overrides (``knee_solver.core.trials``,
+vocabulary of ``knee_solver.core.protocols.apply_overrides``):
+``ligaments.<ligament or bundle>.<parameter>[.<axis>]``,
+``components.<component>.<parameter>.<axis>``, ``loads.quadriceps_share.VMO``
+(``pf_squat``) or ``inputs.<name>`` (the analytic protocol; the default target
+when absent). The sampled value of the
 input is placed there, so the trial's overrides are a function of its inputs.
 
 Every case runs every analysis. Sampled analyses use the analysis seed for
