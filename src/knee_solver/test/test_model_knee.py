@@ -144,10 +144,13 @@ def deep_knee_bend(model, *, duration_s=10.0, hip_load_n=-200.0, low_deg=10.0, h
     states = {name: PidState() for name in load_gains}
     # flexion loop: quadriceps travel rate from the flexion error (+ travel extends the knee)
     # start: settled at the low flexion under the hip load, quadriceps on a load, flexion held
+    t_settle = time.perf_counter()
     res = model.settle(modes={"quadriceps": "load"}, loads={"hip_is": hip_set, "quadriceps": 150.0,
                                                            "ankle_flexion": 0.0, "ankle_ie": 0.0, "ankle_ml": 0.0},
                        hold_flexion_rad=np.radians(low_deg), force_tol_n=0.5, moment_tol_nm=0.05,
                        kinetic_energy_tol_j=1e-4, max_iterations=40000)
+    t_settle = time.perf_counter() - t_settle
+    model.reset_work()     # energy balance of the dynamic activity only
     jq = ch["quadriceps"]
     model.act[jq] = (model.q[jq], 0.0)       # quadriceps servo takes over at the settled travel
     model.command[jq] = model.q[jq]
@@ -193,5 +196,5 @@ def deep_knee_bend(model, *, duration_s=10.0, hip_load_n=-200.0, low_deg=10.0, h
             rec["balance_j"].append(out["energy_j"]["balance_error"])
             rec["kinetic_j"].append(out["energy_j"]["kinetic"])
     result = {k: np.asarray(v) for k, v in rec.items()}
-    result.update(ticks=i + 1, wall_s=wall, steps=steps, settle=res)
+    result.update(ticks=i + 1, wall_s=wall, steps=steps, settle=res, settle_wall_s=t_settle)
     return result

@@ -1319,6 +1319,13 @@ class KneeModel:
         self._energy0 = 0.0
         self._energy0 = self._mechanical_energy()
 
+    def reset_work(self) -> None:
+        """Zero the work accumulators and re-reference the energy balance to the current state
+        (e.g. after a ``settle``, whose relaxation book-keeping is not physical)."""
+        self.work[:] = 0.0
+        self._energy0 = 0.0
+        self._energy0 = self._mechanical_energy()
+
     def state_vector(self) -> np.ndarray:
         """(34 + 6 n_nodes,) float64: q, qd, patella COM, quaternion, v, w, actuator states, nodes x, v."""
         return np.concatenate([self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
@@ -1604,16 +1611,28 @@ class KneeModel:
         self.clock[1] = 0.0
         self.clock[2] = 0.0
         residual = np.zeros(3)
+        saved = [a.copy() for a in self._state_arrays()]
+
+        def relax(prm_):
+            def chunk(n):
+                self._run(n, cmd, prm_, 0, residual)
+                return residual[2], residual[0], residual[1]
+            return itg.dynamic_relaxation(chunk, force_tol_n=force_tol_n, moment_tol_nm=moment_tol_nm,
+                                          kinetic_energy_tol_j=kinetic_energy_tol_j,
+                                          max_iterations=max_iterations, check_every=check_every)
         try:
             self.rig.bandwidth_rad_per_s[:] = 1e12  # demands held exactly during relaxation
-
-            def chunk(n):
-                self._run(n, cmd, prm, 0, residual)
-                return residual[2], residual[0], residual[1]
-
-            res = itg.dynamic_relaxation(chunk, force_tol_n=force_tol_n, moment_tol_nm=moment_tol_nm,
-                                         kinetic_energy_tol_j=kinetic_energy_tol_j, max_iterations=max_iterations,
-                                         check_every=check_every)
+            res = relax(prm)
+            if not np.isfinite(res.kinetic_energy_j) and dt_relax > self.dt_s:
+                # the large relaxation increment failed for this system: start again at dt_s
+                for a, b in zip(self._state_arrays(), saved):
+                    a[...] = b
+                self._zero_velocities()
+                self.clock[1] = 0.0
+                self.clock[2] = 0.0
+                self.notes.append(f"settle: relaxation increment {dt_relax:.1e} s diverged; used {self.dt_s:.1e} s")
+                res = relax(self._params(mode=mode, body_force=F, body_moment=M, hold=hold_flexion_rad,
+                                         relax=prm.relax.copy()))
         finally:
             self.rig.bandwidth_rad_per_s[:] = rig_bw
         self._zero_velocities()
@@ -1621,6 +1640,11 @@ class KneeModel:
         tf = self.tibiofemoral()
         return SettleResult(res.converged, res.residual_force_n, res.residual_moment_nm, res.kinetic_energy_j,
                             res.iterations, res.message, float(tf.flexion_rad[0]))
+
+    def _state_arrays(self):
+        return (self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v, self.patella_w, self.act,
+                self.node_x, self.node_v, self.wrap_points_body_m, self.wrap_point_body, self.wrap_n_points,
+                self.wrap_arc_length_m, self._madd, self._cref, self.clock, self.work)
 
     def _zero_velocities(self):
         self.qd[:] = 0.0
