@@ -234,3 +234,34 @@ def test_moved_component_rebuilds_the_contact_model_once_per_placement_and_only_
     t = c0.pair_names.index("tf_medial")
     np.testing.assert_array_equal(c1.sample_point_m[c1.pair_sample_start[t]:c1.pair_sample_start[t + 1]],
                                   c0.sample_point_m[c0.pair_sample_start[t]:c0.pair_sample_start[t + 1]])
+
+
+def test_box_edge_is_the_front_of_the_ps_box_and_moves_with_the_femoral_component():
+    """ps_tka is generated with the box opening's anterior end at x = box_front_x_m (KneeDimensions): the
+    detected edge vertices lie on the component within 2.5 mm of that plane and 6 mm of mid-sagittal; a
+    femoral flexion override carries them rigidly with the component (its mesh as moved by the override)."""
+    from knee_solver.core import sdf
+    from knee_solver.core.geometry.dimensions import KneeDimensions
+    from knee_solver.core.protocols import component_transforms
+    from knee_solver.core.trials import _femoral_surface
+
+    runner = TrialRunner()
+    ov = {"components": {"femoral_component": {"rotate_anatomical_rad": {"flexion": math.radians(10.0)}}}}
+    req = parse_request(specimen="ps_tka", protocol={"type": "pf_squat"}, overrides={})
+    model = runner._model(req, {})
+    base = model.specimen
+    grid, edge, name = _femoral_surface(model, base, base, {})
+    assert name == "femoral_component" and edge.shape[0] >= 3
+    assert np.all(np.abs(edge[:, 0] - KneeDimensions().box_front_x_m) < 2.5e-3)
+    assert np.all(np.abs(edge[:, 1]) <= 6e-3) and np.all(edge[:, 2] < 0.0)
+    phi, _ = sdf.sdf_evaluate(grid, edge, order="linear")
+    assert np.all(np.abs(phi) < 0.5 * grid.spacing_m)  # master-mesh vertices (trilinear error at an edge)
+    from knee_solver.core.trials import apply_overrides as ao
+
+    moved = ao(base, ov)
+    T = component_transforms(base, ov)["femoral_component"]
+    _, edge2, _ = _femoral_surface(runner._model(parse_request(specimen="ps_tka", protocol={"type": "pf_squat"},
+                                                               overrides=ov), {}), base, moved, ov)
+    np.testing.assert_allclose(edge2, edge @ T[:3, :3].T + T[:3, 3], atol=1e-15)
+    v = np.asarray(moved.components["femoral_component"].mesh.vertices)
+    assert np.min(np.linalg.norm(v[:, None, :] - edge2[None, :, :], axis=2), axis=0).max() < 1e-12

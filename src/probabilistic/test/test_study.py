@@ -133,3 +133,12 @@ def test_amv_study_runs_through_the_store(tmp_path):
 def test_bad_study_spec_names_the_field(spec, match):
     with pytest.raises(ValueError, match=match):
         parse_study(spec)
+
+
+def test_a_failed_trial_survives_the_trip_back_from_a_pool_worker():
+    import pickle
+
+    from probabilistic.core.studyfile import TrialFailed
+
+    e = pickle.loads(pickle.dumps(TrialFailed("diverged", "settle did not converge")))
+    assert isinstance(e, TrialFailed) and e.status == "diverged" and str(e) == "diverged: settle did not converge"

@@ -70,6 +70,10 @@ class TrialFailed(RuntimeError):
     def __init__(self, status: str, message: str):
         super().__init__(f"{status}: {message}")
         self.status = status
+        self.message = message
+
+    def __reduce__(self):  # picklable across a process pool (a failed trial comes back as this)
+        return (TrialFailed, (self.status, self.message))
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,9 @@
 # Units SI (m, rad). 10 deg = 0.1745 rad.
+# Tendon outputs of pf_squat (knee_solver.core.trials): pt_ = patellar tendon (PT), qt_ = quadriceps
+# tendon (RF + VI), the seed's suprapatellar tendon that meets the box in deep flexion. The patellar
+# ligament length factor changes the PT slack length (in this force-driven squat a longer slack length
+# lets the patella ride higher under the quadriceps load: alta); a geometric alternative is
+# ligaments.PT.tibia_shift_anatomical_m.superior (tubercle moved distally = longer tendon).
 name: ch8_doe
 description: 'Design of experiments (METHODS 9, ch. 8): patellar ligament length -10/0/+10 mm (baja, neutral, alta), patellar
   component I-S -5/0/+5 mm and F-E -10/0/+10 deg, femoral component F-E -10/0/+10 deg, full factorial (81 runs) of a PS knee
@@ -27,6 +32,8 @@ trial:
   outputs:
   - pt_box_min_distance_m
   - pt_femoral_contact_region_rad
+  - qt_box_min_distance_m
+  - qt_femoral_contact_region_rad
   - pf_flexion_rad
   timeout_s: 900.0
 factors:
