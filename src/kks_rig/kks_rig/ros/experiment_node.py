@@ -68,6 +68,16 @@ def _time_msg(t_s: float):
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def _quadriceps_moment_arm_m(profile) -> float:
+    """Moment arm of the profile's flexion feedforward on the quadriceps channel (0 if none)."""
+    from ..core.activity import FlexionFeedforward, Scaled
+    channel = profile.channels.get("quadriceps")
+    wave = channel.waveform if channel is not None else None
+    while isinstance(wave, Scaled):
+        wave = wave.inner
+    return wave.moment_arm_m if isinstance(wave, FlexionFeedforward) else 0.0
+
+
 def software_revision() -> str:
     """git revision of the checkout this code runs from, or 'unknown'."""
     try:
@@ -190,8 +200,13 @@ class ExperimentNode(Node):
             return self._fail(goal_handle, "no /kks/rig_state or /knee/kinematics from the solver within 30 s")
         side = "left" if self.latest_kinematics.side == KneeKinematics.SIDE_LEFT else "right"
         profile = profile.for_side(side)
+        # Re-reference the open-loop quadriceps travel to where the rig is now: the
+        # current flexion at the current quadriceps position.
         flexion0 = self.latest_kinematics.tibiofemoral.flexion_rad
-        profile = profile.with_flexion_at_zero_travel(flexion0)  # travel 0 is the mounting pose
+        quad = next((a for a in self.latest_rig.actuators if a.name == "quadriceps"), None)
+        arm = _quadriceps_moment_arm_m(profile)
+        q0 = quad.position if quad is not None else 0.0
+        profile = profile.with_flexion_at_zero_travel(flexion0 + (q0 / arm if arm else 0.0))
 
         recorder = None
         bag_path = ""

@@ -1708,8 +1708,12 @@ class KneeModel:
     def _mechanical_energy(self) -> float:
         return self._kinetic_energy() + self._gravity_potential() - float(np.sum(self.work)) - self._energy0
 
-    def outputs(self) -> dict:
+    def outputs(self, *, detail: bool = True) -> dict:
         """Everything reported at the current state (SI units, world frame, sides named).
+
+        With ``detail=False`` only the cheap part (time, side, poses, kinematics,
+        actuators) is computed; ``ligaments``, ``contact`` and ``energy_j`` are
+        left out (they cost milliseconds: publish them less often).
 
         Keys: ``time_s``, ``side``, ``T_world_body`` (4, 4, 4) in ``bodies.BODY_NAMES``
         order, ``tibiofemoral`` and ``patellofemoral`` (kinematics dataclasses),
@@ -1722,12 +1726,24 @@ class KneeModel:
         """
         R, p, v, w = self.body_states()
         T = np.stack([_pose(R[b], p[b]) for b in range(B.N_BODIES)])
-        L = self.ligaments
-        lr = lg.ligament_wrenches(L, R, p, v, w, self.node_x, self.node_v)
-        _, _, stats = ct.contact_wrenches(self.contact, R, p, v, w)
         load = np.zeros(7)
         Q = np.zeros(7)
         rg.actuator_generalized_forces(self.rig, self.mode, self.q, self.qd, self.act, Q, load)
+        out = {
+            "time_s": float(self.clock[0]),
+            "side": self.side,
+            "T_world_body": T,
+            "tibiofemoral": kin.tibiofemoral_kinematics(T[FEMUR], T[TIBIA], self.frames),
+            "patellofemoral": kin.patellofemoral_kinematics(T[FEMUR], T[PATELLA], self.frames, T[TIBIA]),
+            "actuators": {name: {"position": float(self.q[j]), "velocity": float(self.qd[j]),
+                                 "load": float(load[j]), "command": float(self.command[j]),
+                                 "mode": rg.MODES[int(self.mode[j])]} for j, name in enumerate(rg.CHANNELS)},
+        }
+        if not detail:
+            return out
+        L = self.ligaments
+        lr = lg.ligament_wrenches(L, R, p, v, w, self.node_x, self.node_v)
+        _, _, stats = ct.contact_wrenches(self.contact, R, p, v, w)
         strain_energy = fibre_strain_energy_j(lr.fibre_strain, L.fibre_stiffness_n_per_strain,
                                               L.fibre_transition_strain, L.fibre_slack_length_m)
         energy = {"kinetic": self._kinetic_energy(), "gravity_potential": self._gravity_potential(),
@@ -1735,22 +1751,13 @@ class KneeModel:
         for k, name in enumerate(W_NAMES):
             energy[name] = float(self.work[k])
         energy["balance_error"] = self._mechanical_energy()
-        return {
-            "time_s": float(self.clock[0]),
-            "side": self.side,
-            "T_world_body": T,
-            "tibiofemoral": kin.tibiofemoral_kinematics(T[FEMUR], T[TIBIA], self.frames),
-            "patellofemoral": kin.patellofemoral_kinematics(T[FEMUR], T[PATELLA], self.frames, T[TIBIA]),
-            "ligaments": {"fibre_names": self.fibre_names, "fibre_bundle": np.asarray(L.fibre_bundle).copy(),
-                          "length_m": lr.fibre_length_m, "strain": lr.fibre_strain, "force_n": lr.fibre_force_n,
-                          "bundle_names": self.bundle_names, "bundle_force_n": lr.bundle_force_n,
-                          "bundle_strain": lr.bundle_strain, "bundle_length_m": lr.bundle_length_m},
-            "contact": stats.by_compartment(),
-            "actuators": {name: {"position": float(self.q[j]), "velocity": float(self.qd[j]),
-                                 "load": float(load[j]), "command": float(self.command[j]),
-                                 "mode": rg.MODES[int(self.mode[j])]} for j, name in enumerate(rg.CHANNELS)},
-            "energy_j": energy,
-        }
+        out["ligaments"] = {"fibre_names": self.fibre_names, "fibre_bundle": np.asarray(L.fibre_bundle).copy(),
+                            "length_m": lr.fibre_length_m, "strain": lr.fibre_strain, "force_n": lr.fibre_force_n,
+                            "bundle_names": self.bundle_names, "bundle_force_n": lr.bundle_force_n,
+                            "bundle_strain": lr.bundle_strain, "bundle_length_m": lr.bundle_length_m}
+        out["contact"] = stats.by_compartment()
+        out["energy_j"] = energy
+        return out
 
 
 def _pose(R, p):

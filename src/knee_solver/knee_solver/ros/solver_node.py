@@ -75,6 +75,7 @@ class SolverConfig:
     detail_every_ticks: int
     status_every_ticks: int
     mass_scaling_dt_s: float
+    settle_on_load: bool
 
 
 def resolve_specimen_path(name_or_path: str):
@@ -91,9 +92,36 @@ def build_model(specimen: str, rig_config: str, *, control_period_s: float, mass
     rig_cfg = rg.load_rig_config(rig_config or None)
     options = ModelOptions(mass_scaling_dt_s=mass_scaling_dt_s if mass_scaling_dt_s > 0 else None)
     model = KneeModel(spec, rig_cfg, options)
+    # the increment must divide the control period: take the largest that does
     substeps = max(1, math.ceil(control_period_s / model.dt_s - 1e-9))
     model.dt_s = control_period_s / substeps
     return model, substeps
+
+
+def counterbalance_n(model) -> dict[str, float]:
+    """Static load each load channel carries at the mounting pose (N or N m).
+
+    The KKS hip sled is counterbalanced and its load cell tared with the
+    specimen mounted: the rig's own weight (sled, fixture, femur) is carried,
+    so a hip-load setpoint is the load on the knee. The node adds this to the
+    command and subtracts it from the measured load.
+    """
+    Mm = np.zeros((7, 7))
+    h = np.zeros(7)
+    rg.rig_dynamics(model.rig, np.zeros(7), np.zeros(7), Mm, h)
+    return {"hip_is": float(h[rg.CHANNEL_INDEX["hip_is"]])}
+
+
+def settle_mounted(model, tare: dict[str, float]):
+    """Settle the mounted knee quasi-statically, as an operator zeroes the rig: the
+    quadriceps actuator holds its mounting travel, every load channel carries zero net
+    load (the hip sled its counterbalance), nothing else is held."""
+    loads = {c: 0.0 for c in ("ankle_flexion", "ankle_ie", "ankle_ml", "quadriceps")}
+    loads["hip_is"] = tare.get("hip_is", 0.0)
+    result = model.settle(loads=loads, force_tol_n=0.5, moment_tol_nm=0.05, kinetic_energy_tol_j=1e-4,
+                          max_iterations=40000)
+    model.reset_work()
+    return result
 
 
 class SolverNode(Node):
@@ -119,15 +147,17 @@ class SolverNode(Node):
                                                        read_only=True))
         d("status_every_ticks", 200, ParameterDescriptor(description="Publish solver status every N ticks",
                                                          read_only=True))
-        d("mass_scaling_dt_s", 0.0, ParameterDescriptor(
-            description="Target increment for fixed mass scaling [s]; 0 = none", read_only=True))
+        d("mass_scaling_dt_s", ModelOptions().mass_scaling_dt_s or 0.0, ParameterDescriptor(
+            description="Target increment of the model's selective mass scaling [s]; 0 = none", read_only=True))
+        d("settle_on_load", True, ParameterDescriptor(
+            description="Settle the mounted knee quasi-statically before the first tick", read_only=True))
         g = lambda name: self.get_parameter(name).value  # noqa: E731
         self.config = SolverConfig(
             specimen=g("specimen"), rig_config=g("rig_config"), mode=g("mode"),
             control_period_s=float(g("control_period_s")), required_channels=tuple(g("required_channels")),
             watchdog_timeout_s=float(g("watchdog_timeout_s")), real_time_factor=float(g("real_time_factor")),
             detail_every_ticks=int(g("detail_every_ticks")), status_every_ticks=int(g("status_every_ticks")),
-            mass_scaling_dt_s=float(g("mass_scaling_dt_s")))
+            mass_scaling_dt_s=float(g("mass_scaling_dt_s")), settle_on_load=bool(g("settle_on_load")))
         if self.config.mode not in ("lockstep", "free_running"):
             raise ValueError(f"parameter mode: must be 'lockstep' or 'free_running', got {self.config.mode!r}")
         if not self.config.control_period_s > 0:
@@ -162,6 +192,8 @@ class SolverNode(Node):
     def _load(self, specimen: str, rig_config: str) -> None:
         self.model, self.substeps = build_model(specimen, rig_config, control_period_s=self.config.control_period_s,
                                                 mass_scaling_dt_s=self.config.mass_scaling_dt_s)
+        self.tare = counterbalance_n(self.model)
+        self._settle_mounted()
         self.configured_mode = self.model.mode.copy()
         self.actuated = tuple(c for j, c in enumerate(rg.CHANNELS) if rg.MODES[int(self.model.mode[j])] in ("load", "position"))
         old = getattr(self, "book", None)
@@ -183,13 +215,25 @@ class SolverNode(Node):
         self.book.begin_tick(0, time.monotonic())
         self._publish_tick()
 
+    def _settle_mounted(self) -> None:
+        if not self.config.settle_on_load:
+            return
+        result = settle_mounted(self.model, self.tare)
+        tf = self.model.tibiofemoral()
+        self.get_logger().info(
+            f"settled at mounting: flexion {math.degrees(float(tf.flexion_rad[0])):.1f} deg, "
+            f"converged={result.converged}, residual {result.residual_force_n:.2f} N / "
+            f"{result.residual_moment_nm:.3f} N m after {result.iterations} increments")
+
     def _sim_time_s(self) -> float:
         return float(self.model.clock[0])
 
     # ---------------------------------------------------------------- publishing
     def _publish_tick(self) -> None:
         t_s = self._sim_time_s()
-        out = self.model.outputs()
+        detail_due = self.tick % max(1, self.config.detail_every_ticks) == 0
+        status_due = self.tick % max(1, self.config.status_every_ticks) == 0
+        out = self.model.outputs(detail=detail_due or status_due)
         self._check_limits(out["actuators"])
         stamp = convert.time_msg(t_s)
         self.clock_pub.publish(Clock(clock=stamp))
@@ -199,7 +243,9 @@ class SolverNode(Node):
         rig.header.frame_id = "rig"
         safe = self.run_state in (RigState.RUN_FAULT, RigState.RUN_ESTOP)
         for name in rg.CHANNELS:
-            values = out["actuators"][name]
+            values = dict(out["actuators"][name])
+            values["load"] -= self.tare.get(name, 0.0)       # tared load cell
+            values["command"] -= self.tare.get(name, 0.0)
             fault, reason = self.faults.get(name, (ActuatorState.FAULT_NONE, ""))
             rig.actuators.append(convert.actuator_state_msg(
                 name, values, setpoint=self.setpoints[name], output=values["load"], fault=fault,
@@ -209,11 +255,11 @@ class SolverNode(Node):
         self.bodies_pub.publish(convert.body_states_msg(out["T_world_body"], v, w, t_s=t_s))
         self.kinematics_pub.publish(convert.kinematics_msg(out["tibiofemoral"], out["patellofemoral"],
                                                            side=out["side"], source="solver", t_s=t_s))
-        if self.tick % max(1, self.config.detail_every_ticks) == 0:
+        if detail_due:
             self.ligaments_pub.publish(convert.ligament_state_msg(out["ligaments"], self.representations, t_s=t_s))
             T_femur_anat = out["T_world_body"][bodies.BODY_INDEX["femur"]] @ self.model.frames.T_femur_anat
             self.contact_pub.publish(convert.contact_state_msg(out["contact"], T_femur_anat, t_s=t_s))
-        if self.tick % max(1, self.config.status_every_ticks) == 0:
+        if status_due:
             self._publish_status(out, t_s)
 
     def _publish_status(self, out: dict, t_s: float) -> None:
@@ -268,6 +314,7 @@ class SolverNode(Node):
         safe = self.run_state in (RigState.RUN_FAULT, RigState.RUN_ESTOP)
         if safe:
             commands = {}
+        commands = {c: v + self.tare.get(c, 0.0) for c, v in commands.items()}  # counterbalance
         self.model.step(self.substeps, commands or None)
         if not np.all(np.isfinite(self.model.state_vector())):
             self._fault("solver", ActuatorState.FAULT_NONE, "solver diverged (non-finite state)")
@@ -394,6 +441,7 @@ class SolverNode(Node):
     def reset_callback(self, request, response):
         self.model.reset()
         self.model.mode[:] = self.configured_mode
+        self._settle_mounted()
         self.tick = 0
         self.run_state = RigState.RUN_IDLE
         self.faults.clear()
