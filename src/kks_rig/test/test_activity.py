@@ -40,9 +40,9 @@ def test_bundled_profiles_drive_every_channel_with_the_quadriceps_in_position(dk
 def test_deep_knee_bend_waveform_at_known_times(dkb):
     run0 = dkb.run_start_s
     flexion = dkb.target("flexion_rad", run0 + np.array([0.0, 3.75, 7.5, 15.0]))
-    np.testing.assert_allclose(flexion, np.array([10.0, 65.0, 120.0, 10.0]) * DEG, atol=1e-7)
-    # open-loop quadriceps travel: -45 mm per rad of flexion from zero travel at 0 rad
-    assert dkb.setpoint("quadriceps", run0 + 7.5) == pytest.approx(-0.045 * 120.0 * DEG, abs=1e-8)
+    np.testing.assert_allclose(flexion, np.array([10.0, 55.0, 100.0, 10.0]) * DEG, atol=1e-7)
+    # open-loop quadriceps travel: -34 mm per rad of flexion from zero travel at 0 rad
+    assert dkb.setpoint("quadriceps", run0 + 7.5) == pytest.approx(-0.034 * 100.0 * DEG, abs=1e-8)
     assert dkb.setpoint("hip_is", run0 + 4.2) == -200.0
     for channel in ("ankle_ie", "ankle_ml", "ankle_flexion"):
         assert np.all(dkb.setpoint(channel, np.linspace(0.0, dkb.duration_s, 50)) == 0.0)
@@ -148,7 +148,7 @@ def test_left_knee_mirrors_the_out_of_plane_channels(gait):
 
 def test_feedforward_rereferenced_to_the_mounting_flexion(dkb):
     moved = dkb.with_flexion_at_zero_travel(0.26)
-    assert moved.setpoint("quadriceps", moved.run_start_s) == pytest.approx(-0.045 * (10.0 * DEG - 0.26))
+    assert moved.setpoint("quadriceps", moved.run_start_s) == pytest.approx(-0.034 * (10.0 * DEG - 0.26))
     assert moved.setpoint("quadriceps", 0.0) == moved.setpoint("quadriceps", moved.run_start_s)  # home follows
 
 

@@ -8,18 +8,21 @@
 # - hip_is: constant 200 N compressive (-200 N on the channel; + is up). 200 N
 #   is the default hip load of AnyBody's KKS-like model (METHODS Appendix A6).
 # - cycle_s: 15 s, a quasi-static pace for a servo-hydraulic rig with a cadaver
-#   (peak flexion rate pi * 110 deg / 15 s = 23 deg/s). Stretch it freely.
-# - flexion: haversine 10 -> 120 -> 10 deg (zero rate at both ends).
-# - quadriceps: open-loop travel from the flexion target through a 45 mm
-#   tendon moment arm (travel = -0.045 m/rad * (flexion - flexion at zero
-#   travel)); the experiment node corrects it in closed loop on the measured
-#   flexion and re-references it to the specimen's mounting flexion.
+#   (peak flexion rate pi * 90 deg / 15 s = 19 deg/s). Stretch it freely.
+# - flexion: haversine 10 -> 100 -> 10 deg (zero rate at both ends).
+# - quadriceps: open-loop travel from the flexion target through a 34 mm
+#   effective tendon moment arm (travel = -0.034 m/rad * (flexion - flexion at
+#   zero travel)), re-referenced by the experiment node to the flexion and travel
+#   at goal start. 34 mm is the mean travel per radian ps_tka takes under 200 N
+#   between 10 and 100 deg (45 mm overshot the target by 25 deg at 70 deg); the
+#   knee lags the target by about 3 to 6 deg early and leads it by about 4 deg at
+#   the peak (about 105 deg reached). Beyond ~110 deg the solver diverged on ps_tka.
 # - every other load channel 0 (hip flexion and ankle V-V are free on the
 #   standard KKS; load control at zero is the same).
 # Values SI (N, N m, m, rad, s), channel signs for a right knee.
 format: kneesim-activity/1
 name: deep_knee_bend
-description: Knee flexion 10-120-10 deg under a constant 200 N compressive hip load, ankle I-E torque and M-L load zero
+description: Knee flexion 10-100-10 deg under a constant 200 N compressive hip load, ankle I-E torque and M-L load zero
 units: {length: m, force: N, angle: rad, time: s}
 cycle_s: 15.0
 cycles: 1
@@ -30,11 +33,11 @@ phases:
   settle_s: 1.0
   return_s: 3.0            # back to the start travel, hip load off
 targets:
-  flexion_rad: {type: haversine, start: 0.17453293, peak: 2.0943951}   # 10 deg -> 120 deg
+  flexion_rad: {type: haversine, start: 0.17453293, peak: 1.74532925}  # 10 deg -> 100 deg
 channels:
   quadriceps:
     mode: position
-    waveform: {type: flexion_feedforward, moment_arm_m: 0.045, flexion_at_zero_travel_rad: 0.0}
+    waveform: {type: flexion_feedforward, moment_arm_m: 0.034, flexion_at_zero_travel_rad: 0.0}
   hip_is:
     mode: load
     waveform: {type: constant, value: -200.0}

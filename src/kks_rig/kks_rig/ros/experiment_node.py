@@ -151,9 +151,11 @@ class ExperimentNode(Node):
     def kinematics_callback(self, msg: KneeKinematics) -> None:
         with self.lock:
             self.latest_kinematics = msg
-            monitor = self.monitor
-        if monitor is not None and msg.valid and math.isfinite(self.t_start_s):
-            if _stamp_s(msg.header.stamp) >= self.t_start_s:
+            monitor, profile, t_start_s = self.monitor, self.profile, self.t_start_s
+        if monitor is not None and msg.valid and math.isfinite(t_start_s):
+            # the flexion range of the activity's cycles (run phase), like the tracking
+            # statistics: home, preload and return move from and to the mounting pose
+            if profile.phase_at(_stamp_s(msg.header.stamp) - t_start_s).name == "run":
                 monitor.add_flexion(msg.tibiofemoral.flexion_rad)
 
     # ---------------------------------------------------------------- action

@@ -73,7 +73,7 @@ actuators:
     mode: load
     bandwidth_hz: 15.0
     load_limit_n: 600.0
-    travel_m: [-0.06, 0.06]
+    travel_m: [-0.10, 0.10]
     damping_n_s_per_m: 150.0
     friction_n: 5.0
     friction_velocity_m_per_s: 0.002

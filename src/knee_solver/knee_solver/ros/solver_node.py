@@ -121,6 +121,7 @@ def settle_mounted(model, tare: dict[str, float]):
     result = model.settle(loads=loads, force_tol_n=0.5, moment_tol_nm=0.05, kinetic_energy_tol_j=1e-4,
                           max_iterations=40000)
     model.reset_work()
+    model.clock[0] = 0.0   # the relaxation's fictitious time is no simulation time: tick 0 is t = 0
     return result
 
 

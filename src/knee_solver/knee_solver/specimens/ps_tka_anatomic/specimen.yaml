@@ -181,7 +181,7 @@ ligaments:
     - [0.0085359, -0.0290205, -0.0303124]
     - [0.0173327, -0.030513, -0.0338464]
   linear_stiffness: 2500.0
-  reference_strain: 0.064
+  reference_strain: 0.0
   transition_strain: 0.06
   damping_coefficient: 0.003
 - name: PCAP_medial
