@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Regenerate bags/reference/: for each bundled specimen, a deep knee bend and a
 # gait run of the specimen "as tested" -- the same specimen with perturbed
-# ligament properties (knee_solver.core.specimen_variants, fixed seeds), run
+# ligament properties (knee_solver.core.specimen_variants: reference strains
+# +/- 0.005 SD, stiffness log-SD 0.10, fixed seeds), run
 # on the virtual rig and recorded through the noisy Optotrak camera. They are
 # synthetic stand-ins for cadaver experiments, small enough to track in git
 # (only the camera kinematics and the rig state are recorded).
@@ -20,7 +21,7 @@ mkdir -p bags/reference
 seed=101
 for specimen in "${specimens[@]}"; do
   variant="$work/${specimen}_as_tested"
-  python -m knee_solver.core.specimen_variants "$specimen" "$variant" --seed "$seed"
+  python -m knee_solver.core.specimen_variants "$specimen" "$variant" --seed "$seed" --strain-sd 0.005 --stiffness-log-sd 0.10
   for activity in deep_knee_bend gait; do
     out="bags/reference/${specimen}_${activity}"
     rm -rf "$out" "$out.logs"
