@@ -142,11 +142,11 @@ def test_recorder_records_sim_time_and_stops_cleanly(tmp_path, client, stop_sign
                   '/clock', '/chatter', '--topics', '/js', '--flush-period', '0.2',
                   '--stamp-source', 'header', '--provenance', str(tmp_path / 'run.yaml'))
     try:
-        client.wait_until(lambda: all(client.node.count_subscribers(t) >= 1
-                                      for t in ('/clock', '/chatter', '/js')),
+        # matched on our publishers (not only seen in the graph), so nothing published is lost
+        client.wait_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs[:3]),
                           'recorder subscriptions')
         # the recorder's own /clock subscription (use_sim_time) plus the recording one
-        client.wait_until(lambda: client.node.count_subscribers('/clock') >= 2, 'time source')
+        client.wait_until(lambda: pubs[0].get_subscription_count() >= 2, 'time source')
         _publish_run(client, pubs, 50)
     finally:
         out = _stop(proc, stop_signal)
@@ -179,8 +179,8 @@ def test_recorder_sigkill_leaves_recoverable_bag(tmp_path, client):
                   '^/(rosout|parameter_events|ignored)$', '--flush-period', '0.1',
                   '--max-cache-size', '4096')
     try:
-        client.wait_until(lambda: all(client.node.count_subscribers(t) >= 1
-                                      for t in ('/clock', '/chatter', '/js')),
+        # matched on our publishers (not only seen in the graph), so nothing published is lost
+        client.wait_until(lambda: all(p.get_subscription_count() >= 1 for p in pubs[:3]),
                           'recorder subscriptions')
         _publish_run(client, pubs, 40)
         mcap = bag / 'killed_0.mcap'
@@ -274,8 +274,7 @@ def test_recorder_records_built_knee_msgs(tmp_path, client):
     proc = _start('knee_bags.ros.recorder_node', '-o', str(bag), '/rig/state',
                   '--stamp-source', 'header')
     try:
-        client.wait_until(lambda: client.node.count_subscribers('/rig/state') >= 1,
-                          'recorder subscription')
+        client.wait_until(lambda: pub.get_subscription_count() >= 1, 'recorder subscription')
         for tick in range(5):
             msg = knee_msgs.RigState()
             msg.header.stamp.sec = 7
