@@ -370,11 +370,7 @@ class SolverNode(Node):
         if self.run_state != RigState.RUN_RUNNING or not self.book.complete():
             if now - self.last_republish > 0.1:
                 self.last_republish = now
-                self._publish_tick_again()
-
-    def _publish_tick_again(self) -> None:
-        """Re-send the current tick's state (nothing advanced), for late joiners."""
-        self._publish_tick()
+                self._publish_tick()  # same tick again (nothing advanced), for late joiners
 
     # ---------------------------------------------------------------- services
     def register_callback(self, request, response):
@@ -421,7 +417,7 @@ class SolverNode(Node):
                 self.run_state = RigState.RUN_RUNNING
                 self.book.tick_started_wall_s = time.monotonic()  # the watchdog counts from now
                 response.success, response.message = True, "running"
-                self._publish_tick_again()
+                self._publish_tick()
                 self._try_lockstep_advance()
         else:
             response.success, response.message = False, f"unknown request {r}"
