@@ -18,4 +18,6 @@ COLCON_CURRENT_PREFIX="$_kneesim_root/install" . "$_kneesim_root/install/setup.s
 [ -n "$_kneesim_nounset" ] && set -u
 unset _kneesim_nounset
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# Service replies wait up to 5 s for a slowly discovered client (see the file).
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_kneesim_root/config/fastdds_profiles.xml}"
 unset _kneesim_root
