@@ -39,10 +39,12 @@ def test_bundled_profiles_drive_every_channel_with_the_quadriceps_in_position(dk
 
 def test_deep_knee_bend_waveform_at_known_times(dkb):
     run0 = dkb.run_start_s
+    peak_deg = 105.0
     flexion = dkb.target("flexion_rad", run0 + np.array([0.0, 3.75, 7.5, 15.0]))
-    np.testing.assert_allclose(flexion, np.array([10.0, 55.0, 100.0, 10.0]) * DEG, atol=1e-7)
-    # open-loop quadriceps travel: -34 mm per rad of flexion from zero travel at 0 rad
-    assert dkb.setpoint("quadriceps", run0 + 7.5) == pytest.approx(-0.034 * 100.0 * DEG, abs=1e-8)
+    np.testing.assert_allclose(flexion, np.array([10.0, 0.5 * (10.0 + peak_deg), peak_deg, 10.0]) * DEG, atol=1e-7)
+    # quadriceps feedforward travel: -34 mm per rad of flexion from zero travel at 0 rad, closed in the loop
+    assert dkb.setpoint("quadriceps", run0 + 7.5) == pytest.approx(-0.034 * peak_deg * DEG, abs=1e-8)
+    assert dkb.channels["quadriceps"].flexion_loop and dkb.flexion_loop_channels == ("quadriceps",)
     assert dkb.setpoint("hip_is", run0 + 4.2) == -200.0
     for channel in ("ankle_ie", "ankle_ml", "ankle_flexion"):
         assert np.all(dkb.setpoint(channel, np.linspace(0.0, dkb.duration_s, 50)) == 0.0)

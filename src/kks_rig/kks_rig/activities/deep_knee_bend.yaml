@@ -8,21 +8,36 @@
 # - hip_is: constant 200 N compressive (-200 N on the channel; + is up). 200 N
 #   is the default hip load of AnyBody's KKS-like model (METHODS Appendix A6).
 # - cycle_s: 15 s, a quasi-static pace for a servo-hydraulic rig with a cadaver
-#   (peak flexion rate pi * 90 deg / 15 s = 19 deg/s). Stretch it freely.
-# - flexion: haversine 10 -> 100 -> 10 deg (zero rate at both ends).
-# - quadriceps: open-loop travel from the flexion target through a 34 mm
-#   effective tendon moment arm (travel = -0.034 m/rad * (flexion - flexion at
-#   zero travel)), re-referenced by the experiment node to the flexion and travel
-#   at goal start. 34 mm is the mean travel per radian ps_tka takes under 200 N
-#   between 10 and 100 deg (45 mm overshot the target by 25 deg at 70 deg); the
-#   knee lags the target by about 3 to 6 deg early and leads it by about 4 deg at
-#   the peak (about 105 deg reached). Beyond ~110 deg the solver diverged on ps_tka.
+#   (peak flexion rate pi * 95 deg / 15 s = 20 deg/s). Stretch it freely.
+# - flexion: haversine 10 -> 105 -> 10 deg (zero rate at both ends).
+# - quadriceps: position control in closed loop on knee flexion, as a KKS
+#   operator runs it (flexion_loop: true; kks_rig/core/flexion_loop.py, gains in
+#   config/controllers.yaml). The experiment node sends the flexion target
+#   (ActuatorSetpoint 'knee_flexion') from the settle phase on; the quadriceps
+#   controller sets its travel setpoint to the feedforward below minus a PI
+#   correction on the flexion the hip and ankle flexion encoders measure
+#   (ankle - hip rotation, not the solver's ground truth), with anti-windup and
+#   the travel and rate limits. The feedforward is the open-loop travel through
+#   a 34 mm effective tendon moment arm (travel = -0.034 m/rad * (flexion -
+#   flexion at zero travel)), re-referenced by the experiment node to the
+#   measured flexion and the travel at goal start; 34 mm is the mean travel per
+#   radian ps_tka takes under 200 N between 10 and 100 deg. Before the settle
+#   phase the loop is open (without the hip load the knee cannot flex and the
+#   loop would only slacken the quadriceps).
+# - peak 105 deg, short of the seed's 110-120: the deepest target the solver
+#   completes here. With the loop the knee tracks 110 and 115 deg targets
+#   (within 1-3 deg), but every run to a 110, 115 or 120 deg target diverged near
+#   the flexion reversal, at 110-122 deg of knee flexion on ps_tka: the patella
+#   chatters (patellofemoral flexion and lateral tilt jumping 2-5 deg from one
+#   5 ms tick to the next under ~3 kN of patellofemoral contact and 1.6-2 kN of
+#   quadriceps load, tibia ~32 deg externally rotated, medial compartment off),
+#   then flips off the trochlea and the state goes non-finite; see issue 4.
 # - every other load channel 0 (hip flexion and ankle V-V are free on the
 #   standard KKS; load control at zero is the same).
 # Values SI (N, N m, m, rad, s), channel signs for a right knee.
 format: kneesim-activity/1
 name: deep_knee_bend
-description: Knee flexion 10-100-10 deg under a constant 200 N compressive hip load, ankle I-E torque and M-L load zero
+description: Knee flexion 10-105-10 deg under a constant 200 N compressive hip load, ankle I-E torque and M-L load zero
 units: {length: m, force: N, angle: rad, time: s}
 cycle_s: 15.0
 cycles: 1
@@ -33,11 +48,12 @@ phases:
   settle_s: 1.0
   return_s: 3.0            # back to the start travel, hip load off
 targets:
-  flexion_rad: {type: haversine, start: 0.17453293, peak: 1.74532925}  # 10 deg -> 100 deg
+  flexion_rad: {type: haversine, start: 0.17453293, peak: 1.8325957}  # 10 deg -> 105 deg
 channels:
   quadriceps:
     mode: position
     waveform: {type: flexion_feedforward, moment_arm_m: 0.034, flexion_at_zero_travel_rad: 0.0}
+    flexion_loop: true
   hip_is:
     mode: load
     waveform: {type: constant, value: -200.0}

@@ -5,8 +5,11 @@ CSV) gives one cycle of every channel's setpoint as a waveform, plus target
 waveforms (``flexion_rad``) that no actuator tracks directly: the quadriceps
 is position controlled while knee flexion is the goal, so the profile
 carries the flexion target and an open-loop quadriceps travel derived from
-it (``flexion_feedforward``); the experiment node closes the loop by mapping
-flexion error to quadriceps travel.
+it (``flexion_feedforward``). A channel marked ``flexion_loop: true`` closes
+the loop: the experiment node sends the target's schedule
+(:meth:`ActivityProfile.target_schedule`) and the quadriceps controller adds
+the correction of ``kks_rig.core.flexion_loop`` on the measured flexion to
+the feedforward travel.
 
 Timeline (profile time ``t_s``, 0 = start; all phases may be 0 long)::
 
@@ -210,12 +213,17 @@ class ChannelProfile:
         Value of the home and return phases, channel unit; None = the default
         (0 for a load channel, waveform(0) for a position channel), see
         :meth:`home_value`.
+    flexion_loop : bool
+        The channel's setpoint comes from the outer knee flexion loop on the
+        profile's ``flexion_rad`` target, with ``waveform`` as its feedforward
+        (quadriceps only, position mode; ``kks_rig.core.flexion_loop``).
     """
 
     name: str
     mode: str
     waveform: Waveform
     home: float | None = None
+    flexion_loop: bool = False
 
     def home_value(self, cycle_s: float) -> float:
         """The home value, with the default rule applied."""
@@ -437,6 +445,41 @@ class ActivityProfile:
         add(b["return"][0], home, self.phases.return_s)
         return changes
 
+    def target_schedule(self, name: str, *, t_start_s: float = 0.0) -> list[SetpointChange]:
+        """A target's schedule (``flexion_rad``), times in simulation time from ``t_start_s``.
+
+        No value before the settle phase (a loop on it stays open while the
+        rig homes and the preload comes on: without the hip load the knee
+        cannot flex, and a flexion loop would only slacken the quadriceps);
+        from the settle phase on it is :meth:`target`: the cycle start value
+        through settle, the waveform samples through the run, the cycle end
+        value after it. Consecutive unchanged values are left out.
+        """
+        if name not in self.targets:
+            raise KeyError(f"{self.source}: profile has no target {name!r}")
+        wave = self.targets[name]
+        b = self.phase_bounds()
+        samples = self.sample_times()
+        values = wave.value(samples, self.cycle_s)
+        changes = [SetpointChange(t_start_s + b["settle"][0], float(values[0]), 0.0)]
+        last = float(values[0])
+        run0 = b["run"][0]
+        for c in range(self.cycles):
+            base = run0 + c * self.cycle_s
+            for j in (range(samples.size) if c > 0 else range(1, samples.size)):
+                value = float(values[j])
+                if value != last:
+                    ramp = samples[j] - samples[j - 1] if j > 0 else 0.0
+                    changes.append(SetpointChange(t_start_s + base + (samples[j - 1] if j > 0 else 0.0), value,
+                                                  float(ramp)))
+                    last = value
+        return changes
+
+    @property
+    def flexion_loop_channels(self) -> tuple[str, ...]:
+        """Channels that close the loop on the ``flexion_rad`` target (``flexion_loop: true``)."""
+        return tuple(name for name, ch in self.channels.items() if ch.flexion_loop)
+
     def setpoint_schedules(self, *, t_start_s: float = 0.0) -> dict[str, list[SetpointChange]]:
         """Schedules of every channel of the profile (see :meth:`setpoint_schedule`)."""
         return {name: self.setpoint_schedule(name, t_start_s=t_start_s) for name in self.channels}
@@ -653,12 +696,18 @@ def parse_activity(document, *, source: str = "<activity>") -> ActivityProfile:
         field_name = f"channels.{name}"
         if name not in CHANNELS:
             where.fail(field_name, f"unknown channel; expected one of {', '.join(CHANNELS)}")
-        where.mapping(raw, field_name, {"mode", "waveform"}, {"home"})
+        where.mapping(raw, field_name, {"mode", "waveform"}, {"home", "flexion_loop"})
         if raw["mode"] not in _MODES:
             where.fail(f"{field_name}.mode", f"must be 'load' or 'position', got {raw['mode']!r}")
         wave = _waveform(where, raw["waveform"], f"{field_name}.waveform", targets.get("flexion_rad"))
         home = where.number(raw["home"], f"{field_name}.home") if "home" in raw else None
-        channels[name] = ChannelProfile(name=name, mode=raw["mode"], waveform=wave, home=home)
+        loop = raw.get("flexion_loop", False)
+        if not isinstance(loop, bool):
+            where.fail(f"{field_name}.flexion_loop", f"must be true or false, got {loop!r}")
+        if loop and (name != "quadriceps" or raw["mode"] != "position" or "flexion_rad" not in targets):
+            where.fail(f"{field_name}.flexion_loop", "only the quadriceps channel in position mode closes the "
+                                                     "flexion loop, and it needs targets.flexion_rad")
+        channels[name] = ChannelProfile(name=name, mode=raw["mode"], waveform=wave, home=home, flexion_loop=loop)
 
     description = top.get("description", "")
     if not isinstance(description, str):

@@ -3,7 +3,9 @@
 Tracking error of a channel is setpoint minus measured value (load for load
 channels, position for the position channel), sampled at every control tick
 of the run phase; its RMS is what the summary reports, in the channel's
-unit. Flexion range comes from the ground-truth kinematics.
+unit. Flexion range and the flexion tracking error (target minus flexion)
+come from the ground-truth kinematics: they evaluate the run, they are not
+what the rig's controllers see.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ class RunMonitor:
     flexion_min_rad: float = math.inf
     flexion_max_rad: float = -math.inf
     peak_quadriceps_load_n: float = 0.0
+    flexion_samples: int = 0
+    _flexion_sq_error: float = 0.0
+    flexion_error_max_rad: float = 0.0
     sim_start_s: float = math.nan
     sim_end_s: float = math.nan
     wall_start_s: float = math.nan
@@ -40,6 +45,18 @@ class RunMonitor:
         if math.isfinite(flexion_rad):
             self.flexion_min_rad = min(self.flexion_min_rad, flexion_rad)
             self.flexion_max_rad = max(self.flexion_max_rad, flexion_rad)
+
+    def add_flexion_tracking(self, target_rad: float, flexion_rad: float) -> None:
+        """One sample of the knee flexion error, target minus reached, rad."""
+        if math.isfinite(target_rad) and math.isfinite(flexion_rad):
+            error = target_rad - flexion_rad
+            self._flexion_sq_error += error * error
+            self.flexion_samples += 1
+            self.flexion_error_max_rad = max(self.flexion_error_max_rad, abs(error))
+
+    @property
+    def flexion_error_rms_rad(self) -> float:
+        return math.sqrt(self._flexion_sq_error / self.flexion_samples) if self.flexion_samples else math.nan
 
     def mark(self, sim_time_s: float, wall_time_s: float) -> None:
         """Record the time of a sample; the first call starts the run's clocks."""

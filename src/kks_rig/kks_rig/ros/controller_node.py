@@ -6,16 +6,23 @@ Subscribes
         this node keeps those named after its channel. A change stamped in the
         future (an activity profile) takes effect at that simulation time; one
         stamped zero or in the past (a live `ros2 topic pub`) at the next tick.
+        The quadriceps controller also keeps the knee flexion target
+        (name ``knee_flexion``, rad): while it has one, its travel setpoint is
+        the outer flexion loop's output (kks_rig.core.flexion_loop) on the
+        flexion the hip and ankle flexion encoders measure, with the channel's
+        own schedule as the loop's feedforward.
 Publishes
     /kks/actuator_command (knee_msgs/ActuatorCommand): one command per tick, answering it.
 Calls
     /kks/register_controller (knee_msgs/RegisterController) to join the solver's lockstep.
 
-The feedback law lives in kks_rig.core.pid; this node only converts messages.
+The feedback laws live in kks_rig.core.pid and kks_rig.core.flexion_loop; this
+node only converts messages.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 
 import rclpy
@@ -28,6 +35,8 @@ from knee_msgs.msg import ActuatorCommand, ActuatorSetpoint, ActuatorState, RigS
 from knee_msgs.srv import RegisterController
 
 from ..core.channels import CHANNELS, ControllerConfigError, load_controller_config
+from ..core.flexion_loop import (TARGET_NAME, FlexionLoopConfigError, FlexionLoopState, flexion_loop_update,
+                                 load_flexion_loop_gains, measured_knee_flexion_rad)
 from ..core.pid import PidState, pid_update
 from ..core.setpoint import SetpointSchedule
 
@@ -58,6 +67,15 @@ class ControllerNode(Node):
         self.schedule = SetpointSchedule(self.config.initial_setpoint, self.config.setpoint_min,
                                          self.config.setpoint_max)
         self.pid_state = PidState()
+        # the quadriceps channel closes the knee flexion loop when an activity sends a target
+        self.flexion_gains = None
+        if channel == "quadriceps" and self.config.mode == ActuatorState.MODE_POSITION:
+            try:
+                self.flexion_gains = load_flexion_loop_gains(self.get_parameter("config_path").value or None)
+            except FlexionLoopConfigError as exc:
+                raise ControllerConfigError(str(exc)) from None
+        self.flexion_target = SetpointSchedule(math.nan)
+        self.flexion_state = FlexionLoopState()
         self.last_tick: int | None = None
         self.last_command: ActuatorCommand | None = None
 
@@ -92,6 +110,13 @@ class ControllerNode(Node):
                                f"(control period {response.control_period_s * 1e3:.1f} ms)")
 
     def setpoint_callback(self, msg: ActuatorSetpoint) -> None:
+        if msg.name == TARGET_NAME and self.flexion_gains is not None:
+            if msg.ramp_time_s < 0.0 or not math.isfinite(msg.value):
+                self.get_logger().warning(f"/kks/setpoint: ignored flexion target {msg.value}, "
+                                          f"ramp_time_s {msg.ramp_time_s}")
+                return
+            self.flexion_target.schedule(_stamp_s(msg.header.stamp), msg.value, msg.ramp_time_s)
+            return
         if msg.name != self.config.channel:
             return
         if msg.ramp_time_s < 0.0 or msg.value != msg.value:
@@ -116,6 +141,18 @@ class ControllerNode(Node):
         setpoint = self.schedule.value(t_s)
         measured = state.position if self.config.mode == ActuatorState.MODE_POSITION else state.load
         running = msg.run_state in (RigState.RUN_RUNNING, RigState.RUN_HOLD) and state.mode != ActuatorState.MODE_SAFE
+        target_rad = self.flexion_target.value(t_s)
+        if running and msg.control_period_s > 0.0 and math.isfinite(target_rad):
+            hip = next((a for a in msg.actuators if a.name == "hip_flexion"), None)
+            ankle = next((a for a in msg.actuators if a.name == "ankle_flexion"), None)
+            if hip is not None and ankle is not None:
+                flexion_rad = measured_knee_flexion_rad(hip.position, ankle.position,
+                                                        self.flexion_gains.flexion_at_mounting_rad)
+                setpoint, self.flexion_state = flexion_loop_update(self.flexion_gains, self.flexion_state,
+                                                                   target_rad, flexion_rad, setpoint,
+                                                                   msg.control_period_s)
+        else:
+            self.flexion_state = FlexionLoopState()
         if running and msg.control_period_s > 0.0:
             command, self.pid_state = pid_update(self.config.gains, self.pid_state, setpoint, measured,
                                                  msg.control_period_s)

@@ -47,6 +47,7 @@ from knee_msgs.msg import ActuatorSetpoint, ActuatorState, KneeKinematics, Named
 from knee_msgs.srv import SetRunState
 
 from ..core.activity import ActivityError, load_activity
+from ..core.flexion_loop import TARGET_NAME, FlexionLoopConfigError, load_flexion_loop_gains, measured_knee_flexion_rad
 from ..core.run_monitor import RunMonitor
 from .controller_node import LOCKSTEP_QOS, SETPOINT_QOS
 
@@ -108,6 +109,10 @@ class ExperimentNode(Node):
         self.bag_dir = Path(self.get_parameter("bag_dir").value)
         self.feedback_period_s = float(self.get_parameter("feedback_period_s").value)
         self.record_topics = tuple(self.get_parameter("record_topics").value)
+        try:
+            self.flexion_at_mounting_rad = load_flexion_loop_gains().flexion_at_mounting_rad
+        except FlexionLoopConfigError:
+            self.flexion_at_mounting_rad = 0.0
 
         group = ReentrantCallbackGroup()
         self.lock = threading.Lock()
@@ -155,8 +160,13 @@ class ExperimentNode(Node):
         if monitor is not None and msg.valid and math.isfinite(t_start_s):
             # the flexion range of the activity's cycles (run phase), like the tracking
             # statistics: home, preload and return move from and to the mounting pose
-            if profile.phase_at(_stamp_s(msg.header.stamp) - t_start_s).name == "run":
+            t_profile_s = _stamp_s(msg.header.stamp) - t_start_s
+            if profile.phase_at(t_profile_s).name == "run":
                 monitor.add_flexion(msg.tibiofemoral.flexion_rad)
+                if "flexion_rad" in profile.targets:
+                    # evaluation of the run (the summary), not a control input
+                    monitor.add_flexion_tracking(profile.target("flexion_rad", t_profile_s),
+                                                 msg.tibiofemoral.flexion_rad)
 
     # ---------------------------------------------------------------- action
     def goal_callback(self, goal) -> GoalResponse:
@@ -202,9 +212,9 @@ class ExperimentNode(Node):
             return self._fail(goal_handle, "no /kks/rig_state or /knee/kinematics from the solver within 30 s")
         side = "left" if self.latest_kinematics.side == KneeKinematics.SIDE_LEFT else "right"
         profile = profile.for_side(side)
-        # Re-reference the open-loop quadriceps travel to where the rig is now: the
-        # current flexion at the current quadriceps position.
-        flexion0 = self.latest_kinematics.tibiofemoral.flexion_rad
+        # Re-reference the quadriceps feedforward travel to where the rig is now: the
+        # knee flexion the hip and ankle encoders measure at the current quadriceps travel.
+        flexion0 = self._measured_flexion_rad(self.latest_rig)
         quad = next((a for a in self.latest_rig.actuators if a.name == "quadriceps"), None)
         arm = _quadriceps_moment_arm_m(profile)
         q0 = quad.position if quad is not None else 0.0
@@ -219,6 +229,8 @@ class ExperimentNode(Node):
             period = rig.control_period_s
             t0 = _stamp_s(rig.header.stamp) + period
             schedules = profile.setpoint_schedules(t_start_s=t0)
+            if profile.flexion_loop_channels:
+                schedules[TARGET_NAME] = profile.target_schedule("flexion_rad", t_start_s=t0)
             for channel, changes in schedules.items():
                 for change in changes:
                     msg = ActuatorSetpoint(name=channel, value=float(change.value),
@@ -273,6 +285,12 @@ class ExperimentNode(Node):
             if recorder is not None:
                 self._stop_recorder(recorder)
 
+    def _measured_flexion_rad(self, rig: RigState) -> float:
+        """Knee flexion from the hip and ankle flexion encoders (what the rig measures), rad."""
+        position = {a.name: a.position for a in rig.actuators}
+        return measured_knee_flexion_rad(position.get("hip_flexion", 0.0), position.get("ankle_flexion", 0.0),
+                                         self.flexion_at_mounting_rad)
+
     def _result(self, success: bool, message: str, bag_path: str) -> RunActivity.Result:
         monitor = self.monitor or RunMonitor()
         result = RunActivity.Result(success=success, message=message, bag_path=bag_path,
@@ -281,6 +299,11 @@ class ExperimentNode(Node):
                                     peak_quadriceps_load_n=monitor.peak_quadriceps_load_n,
                                     real_time_factor=monitor.real_time_factor)
         result.tracking_rms = [NamedValue(name=c, value=v, unit=u) for c, (v, u) in monitor.tracking_rms().items()]
+        if monitor.flexion_samples:
+            result.tracking_rms.append(NamedValue(name="knee_flexion", value=monitor.flexion_error_rms_rad,
+                                                  unit="rad"))
+            result.tracking_rms.append(NamedValue(name="knee_flexion_max", value=monitor.flexion_error_max_rad,
+                                                  unit="rad"))
         return result
 
     # ---------------------------------------------------------------- recording

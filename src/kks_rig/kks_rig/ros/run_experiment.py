@@ -73,6 +73,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--record-topics", nargs="+", default=None, help="topics to record (default: all of the run)")
     parser.add_argument("--compare-with", default="auto",
                         help="reference bag to compare the run with ('auto': bags/reference/<specimen>_<activity>; 'none')")
+    parser.add_argument("--controller-config", default="",
+                        help="controller YAML for every controller (default kks_rig/config/controllers.yaml)")
     parser.add_argument("--timeout-s", type=float, default=1800.0, help="wall-time limit of the whole run")
     return parser.parse_args(argv)
 
@@ -106,8 +108,9 @@ def main(argv=None) -> int:
                          log_dir)
         processes.append(solver)
         for channel in CONTROLLED:
-            processes.append(Process(f"{channel}_controller", ["ros2", "run", "kks_rig", f"{channel}_controller"],
-                                     log_dir))
+            controller_args = ["--ros-args", "-p", f"config_path:={args.controller_config}"] if args.controller_config else []
+            processes.append(Process(f"{channel}_controller", ["ros2", "run", "kks_rig", f"{channel}_controller",
+                                                               *controller_args], log_dir))
         processes.append(Process("optotrak", ["ros2", "run", "kks_rig", "optotrak_node", *ros_args,
                                               "-p", f"seed:={args.seed}"], log_dir))
         experiment_args = [*ros_args, "-p", f"bag_dir:={bag.parent}"]
@@ -174,8 +177,14 @@ def print_summary(result, wall_s: float) -> None:
     print(f"  flexion range reached     {math.degrees(result.flexion_min_rad):6.1f} to "
           f"{math.degrees(result.flexion_max_rad):6.1f} deg")
     print(f"  peak quadriceps load      {result.peak_quadriceps_load_n:8.1f} N")
+    flexion = {item.name: item.value for item in result.tracking_rms if item.name.startswith("knee_flexion")}
+    if flexion:
+        print(f"  knee flexion vs target      {math.degrees(flexion['knee_flexion']):6.2f} deg RMS, "
+              f"{math.degrees(flexion['knee_flexion_max']):.2f} deg max (run phase)")
     print("  controller tracking RMS (run phase):")
     for item in result.tracking_rms:
+        if item.name.startswith("knee_flexion"):
+            continue
         value, unit = item.value, item.unit
         if unit == "m":
             value, unit = value * 1e3, "mm"
