@@ -199,6 +199,62 @@ def test_actuator_lag_is_first_order_and_saturates(mounted):
     assert Q3[k] == pytest.approx(-rig.stop_stiffness[k] * 0.001)
 
 
+def test_load_cell_reads_the_actuator_output_less_friction_damping_and_carriage_inertia(mounted):
+    """Hip sled rising at 0.05 m/s, accelerating at 0.5 m/s^2, actuator delivering 100 N."""
+    rig, config = mounted.arrays, mounted.config
+    j = CHANNEL_INDEX["hip_is"]
+    cfg = config.actuators["hip_is"]
+    inertia = rg.carriage_inertia(config)
+    assert inertia[j] == config.links["hip_sled"].mass_kg
+    act = np.zeros((N_DOF, 2))
+    act[j, 0] = 100.0
+    q, qd, qdd = np.zeros(N_DOF), np.zeros(N_DOF), np.zeros(N_DOF)
+    qd[j], qdd[j] = 0.05, 0.5
+    cell = rg.load_cell_load(rig, rig.mode, q, qd, qdd, act, inertia)
+    expected = (100.0 - cfg.damping * 0.05 - cfg.friction * np.tanh(0.05 / cfg.friction_velocity)
+                - config.links["hip_sled"].mass_kg * 0.5)
+    assert cell[j] == pytest.approx(expected, rel=1e-12)
+    # what the actuator delivers (the kernels' load_out) is 100 N: the cell is not the actuator
+    out = np.zeros(N_DOF)
+    rg.actuator_generalized_forces(rig, rig.mode, q, qd, act, np.zeros(N_DOF), out)
+    assert out[j] == 100.0 and cell[j] < 100.0 - 20.0
+    # at rest the cell reads the actuator output, so a cell tared at mounting reads 0 there
+    rest = rg.load_cell_load(rig, rig.mode, q, np.zeros(N_DOF), np.zeros(N_DOF), act, inertia)
+    assert rest[j] == pytest.approx(100.0, abs=1e-12)
+    # free channels have no cell
+    assert rest[CHANNEL_INDEX["hip_flexion"]] == 0.0 and rest[CHANNEL_INDEX["ankle_vv"]] == 0.0
+
+
+def test_load_cell_measures_the_force_that_accelerates_the_specimen_side(mounted):
+    """Only the hip sled moves (every other joint locked): the tared cell reads the specimen-side mass
+    (femur link with the bone and the quadriceps carriage) times the acceleration, from the rig's own
+    mass matrix and gravity terms."""
+    rig, config = mounted.arrays, mounted.config
+    j = CHANNEL_INDEX["hip_is"]
+    inertia = rg.carriage_inertia(config)
+    M = np.zeros((N_DOF, N_DOF))
+    h = np.zeros(N_DOF)
+    q, qd = np.zeros(N_DOF), np.zeros(N_DOF)
+    mode = rig.mode.copy()
+    act = np.zeros((N_DOF, 2))
+    rg.rig_dynamics(rig, q, qd, M, h)
+    tare = h[j]
+    downstream_kg = rig.link_mass_kg[1] + rig.link_mass_kg[2]
+    dt = 1e-3
+    for k in range(200):
+        act[j, 0] = tare + 300.0 * np.sin(2.0 * np.pi * 2.0 * k * dt)
+        rg.rig_dynamics(rig, q, qd, M, h)
+        Qa, Ql, out = np.zeros(N_DOF), np.zeros(N_DOF), np.zeros(N_DOF)
+        rg.actuator_split_forces(rig, mode, q, qd, act, Qa, Ql, out)
+        qdd = np.zeros(N_DOF)
+        qdd[j] = (Qa[j] + Ql[j] - h[j]) / M[j, j]
+        cell = rg.load_cell_load(rig, mode, q, qd, qdd, act, inertia)
+        assert cell[j] - tare == pytest.approx(downstream_kg * qdd[j], rel=1e-9, abs=1e-9)
+        qd[j] += dt * qdd[j]
+        q[j] += dt * qd[j]
+    assert abs(qd[j]) > 0.01
+
+
 def test_config_errors_name_the_field(tmp_path):
     raw = yaml.safe_load(rg.default_rig_config_path().read_text())
     raw["actuators"]["ankle_ie"]["load_limit_n"] = 5.0  # prismatic unit on a revolute channel

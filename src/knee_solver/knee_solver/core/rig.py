@@ -40,8 +40,11 @@ order lag from the force/torque command to the output, saturated at the load
 limit), ``position`` (lagged position demand followed by a stiff PD servo,
 force saturated), ``fixed`` (the coordinate is locked by elimination; only
 used by protocols, e.g. laxity tests). The measured channels are the
-coordinate (LVDT/encoder), its rate and the load cell (actuator output; for a
-fixed coordinate the constraint reaction).
+coordinate (LVDT/encoder), its rate and the load. The kernels' ``load_out``
+is the actuator output (for a fixed coordinate the constraint reaction);
+the rig's load cell sits between the actuator's carriage and the specimen
+fixture, downstream of the joint's friction, damping and end stop and of the
+carriage's inertia: :func:`load_cell_load` gives what it reads.
 
 Configuration comes from a YAML file (``config/kks_rig.yaml``) into a frozen
 :class:`RigConfig`; every value is configurable and errors name the field.
@@ -88,6 +91,8 @@ __all__ = [
     "actuator_update",
     "actuator_generalized_forces",
     "actuator_split_forces",
+    "carriage_inertia",
+    "load_cell_load",
     "rig_links",
     "rig_dynamics_from_links",
     "rig_body_states_from_links",
@@ -1067,3 +1072,64 @@ def actuator_generalized_forces(rig, mode, q, qd, act_state, Q, load_out):
         elif q[j] < rig.travel_min[j]:
             f -= rig.stop_stiffness[j] * (q[j] - rig.travel_min[j]) + rig.stop_damping[j] * qd[j]
         Q[j] += f
+
+
+# ---------------------------------------------------------------- load cells
+
+def carriage_inertia(config: RigConfig) -> np.ndarray:
+    """Inertia of each channel's carriage, upstream of its load cell, (7,) float64, kg or kg m^2.
+
+    The carriage is the fixture hardware the channel's joint moves itself
+    (``config.links``, without bone or implant: those are downstream of the
+    cell, on the specimen side). Prismatic channels: its mass. Revolute
+    channels: its moment of inertia about the joint axis through the pivot:
+    the axial inertia for ``ankle_ie`` (the I-E stage turns about the tibial
+    axis, the link's axis of reference), the transverse inertia plus
+    ``m com_along_axis_m**2`` for the others (their axes are perpendicular to
+    the link's axis of reference).
+    """
+    out = np.zeros(N_DOF)
+    for j, name in enumerate(CHANNELS):
+        link = config.links[LINKS[j]]
+        if CHANNEL_KIND[name] == "prismatic":
+            out[j] = link.mass_kg
+        elif name == "ankle_ie":
+            out[j] = link.inertia_axial_kg_m2
+        else:
+            out[j] = link.inertia_transverse_kg_m2 + link.mass_kg * link.com_along_axis_m ** 2
+    return out
+
+
+def load_cell_load(rig, mode, q, qd, qdd, act_state, inertia) -> np.ndarray:
+    """What each channel's load cell reads, (7,) float64, N or N m along the joint axis.
+
+    The cell sits between the actuator's carriage and the specimen fixture,
+    so it reads the actuator output less what the carriage's own joint takes
+    (damping, Coulomb friction, end stop) and less the force that accelerates
+    the carriage::
+
+        load_cell = f_actuator + f_losses - inertia * qdd
+
+    for channels in load or position mode; a free or fixed channel has no
+    actuator, its entry is the kernel's ``load_out`` (0 for free). The
+    carriage's weight is not in the reading: the hip sled is counterbalanced
+    and every cell is tared with the specimen mounted.
+
+    Parameters
+    ----------
+    rig : RigModel
+    mode : (7,) int64, ``MODE_*``
+    q, qd : (7,) float64, coordinates and rates
+    qdd : (7,) float64, coordinate accelerations (m/s^2 or rad/s^2), e.g. the
+        mean over the last control tick, as the cell's anti-alias filter sees it
+    act_state : (7, 2) float64, lagged actuator output and rate
+    inertia : (7,) float64, :func:`carriage_inertia`
+    """
+    Qa = np.zeros(N_DOF)
+    Qloss = np.zeros(N_DOF)
+    out = np.zeros(N_DOF)
+    actuator_split_forces(rig, np.ascontiguousarray(mode, dtype=np.int64), np.ascontiguousarray(q, dtype=np.float64),
+                          np.ascontiguousarray(qd, dtype=np.float64), act_state, Qa, Qloss, out)
+    driven = (np.asarray(mode) == MODE_LOAD) | (np.asarray(mode) == MODE_POSITION)
+    cell = Qa + Qloss - np.asarray(inertia) * np.asarray(qdd)
+    return np.where(driven, cell, out)

@@ -194,7 +194,9 @@ class SolverNode(Node):
         self.model, self.substeps = build_model(specimen, rig_config, control_period_s=self.config.control_period_s,
                                                 mass_scaling_dt_s=self.config.mass_scaling_dt_s)
         self.tare = counterbalance_n(self.model)
+        self.carriage_inertia = rg.carriage_inertia(self.model.rig_config)
         self._settle_mounted()
+        self.qdd = np.zeros(rg.N_DOF)   # mean coordinate accelerations over the last tick (load cells)
         self.configured_mode = self.model.mode.copy()
         self.actuated = tuple(c for j, c in enumerate(rg.CHANNELS) if rg.MODES[int(self.model.mode[j])] in ("load", "position"))
         old = getattr(self, "book", None)
@@ -235,6 +237,12 @@ class SolverNode(Node):
         detail_due = self.tick % max(1, self.config.detail_every_ticks) == 0
         status_due = self.tick % max(1, self.config.status_every_ticks) == 0
         out = self.model.outputs(detail=detail_due or status_due)
+        m = self.model
+        cell = rg.load_cell_load(m.rig, m.mode, m.q, m.qd, self.qdd, m.act, self.carriage_inertia)
+        for j, name in enumerate(rg.CHANNELS):
+            # load: the cell between carriage and fixture; output: the actuator's own force
+            out["actuators"][name]["output"] = out["actuators"][name]["load"]
+            out["actuators"][name]["load"] = float(cell[j])
         self._check_limits(out["actuators"])
         stamp = convert.time_msg(t_s)
         self.clock_pub.publish(Clock(clock=stamp))
@@ -246,10 +254,11 @@ class SolverNode(Node):
         for name in rg.CHANNELS:
             values = dict(out["actuators"][name])
             values["load"] -= self.tare.get(name, 0.0)       # tared load cell
+            values["output"] -= self.tare.get(name, 0.0)
             values["command"] -= self.tare.get(name, 0.0)
             fault, reason = self.faults.get(name, (ActuatorState.FAULT_NONE, ""))
             rig.actuators.append(convert.actuator_state_msg(
-                name, values, setpoint=self.setpoints[name], output=values["load"], fault=fault,
+                name, values, setpoint=self.setpoints[name], output=values["output"], fault=fault,
                 fault_reason=reason, safe=safe and name in self.actuated))
         self.rig_pub.publish(rig)
         R, p, v, w = self.model.body_states()
@@ -316,10 +325,13 @@ class SolverNode(Node):
         if safe:
             commands = {}
         commands = {c: v + self.tare.get(c, 0.0) for c, v in commands.items()}  # counterbalance
+        qd_before = self.model.qd.copy()
         self.model.step(self.substeps, commands or None)
+        self.qdd = (self.model.qd - qd_before) / self.config.control_period_s
         if not np.all(np.isfinite(self.model.state_vector())):
             self._fault("solver", ActuatorState.FAULT_NONE, "solver diverged (non-finite state)")
             self.model.reset()
+            self.qdd[:] = 0.0
         self.tick += 1
         self.book.begin_tick(self.tick, time.monotonic())
         self._publish_tick()
@@ -439,6 +451,7 @@ class SolverNode(Node):
         self.model.reset()
         self.model.mode[:] = self.configured_mode
         self._settle_mounted()
+        self.qdd[:] = 0.0
         self.tick = 0
         self.run_state = RigState.RUN_IDLE
         self.faults.clear()
