@@ -7,6 +7,9 @@
 # synthetic stand-ins for cadaver experiments, small enough to track in git
 # (only the camera kinematics and the rig state are recorded).
 #   scripts/make_reference_bags.sh [specimen ...]
+# Seeds are fixed per specimen (ps_tka 101, cr_tka 102, natural 103), so the
+# specimens can be made one at a time or in parallel, each with its own
+# ROS_DOMAIN_ID, with the same result.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$ROOT/scripts/setup.sh"
@@ -18,8 +21,15 @@ specimens=("$@")
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 mkdir -p bags/reference
-seed=101
 for specimen in "${specimens[@]}"; do
+  # one fixed seed per specimen (variant draw and camera noise), so any subset regenerates the same bags
+  case "$specimen" in
+    ps_tka) seed=101 ;;
+    cr_tka) seed=102 ;;
+    natural) seed=103 ;;
+    ps_tka_anatomic) seed=104 ;;
+    *) echo "make_reference_bags: no seed for specimen '$specimen'" >&2; exit 2 ;;
+  esac
   variant="$work/${specimen}_as_tested"
   python -m knee_solver.core.specimen_variants "$specimen" "$variant" --seed "$seed" --strain-sd 0.005 --stiffness-log-sd 0.10
   for activity in deep_knee_bend gait; do
@@ -29,6 +39,5 @@ for specimen in "${specimens[@]}"; do
       --bag "$out" --compare-with none --record-topics /optotrak/kinematics /kks/rig_state /clock
     rm -rf "$out.logs" "$out.recorder.log"
   done
-  seed=$((seed + 1))
 done
 du -sh bags/reference/*
