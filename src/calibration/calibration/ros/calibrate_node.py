@@ -13,17 +13,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import threading
 from dataclasses import dataclass
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 
+from knee_solver.ros.spin import spin_node
 from knee_msgs.action import Calibrate
 
 from ..core.study import available_workers, load_study, run_calibration
@@ -113,22 +111,7 @@ class CalibrateNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = CalibrateNode()
-        executor = MultiThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except ValueError as exc:
-        print(f"calibrate_node: {exc}", file=sys.stderr)
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(CalibrateNode, "calibrate_node", args=args)
 
 
 if __name__ == "__main__":

@@ -11,20 +11,17 @@ All physics is in ``knee_solver.core.protocols``; this node converts messages.
 
 from __future__ import annotations
 
-import math
-import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from knee_solver.ros.spin import spin_node
 from knee_msgs.action import RunLaxityTest
 from knee_msgs.msg import LaxityCurve
 
@@ -140,22 +137,7 @@ class LaxityNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = LaxityNode()
-        executor = MultiThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except ValueError as exc:
-        print(f"laxity_node: {exc}", file=sys.stderr)
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(LaxityNode, "laxity_node", args=args)
 
 
 if __name__ == "__main__":

@@ -26,21 +26,19 @@ import json
 import os
 import re
 import socket
-import sys
 import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
+from .spin import spin_node
 from knee_msgs.action import RunTrial
 
 from ..core.trials import PROTOCOLS, TrialError, TrialRunner, parse_request
@@ -174,22 +172,4 @@ class TrialWorker(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    executor = None
-    try:
-        node = TrialWorker()
-        executor = MultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        executor.spin()
-    except ValueError as exc:
-        print(f"trial_worker: {exc}", file=sys.stderr)
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(TrialWorker, "trial_worker", num_threads=4, args=args)
