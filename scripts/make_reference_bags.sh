@@ -21,6 +21,7 @@ specimens=("$@")
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 mkdir -p bags/reference
+failed=()
 for specimen in "${specimens[@]}"; do
   # one fixed seed per specimen (variant draw and camera noise), so any subset regenerates the same bags
   case "$specimen" in
@@ -34,10 +35,20 @@ for specimen in "${specimens[@]}"; do
   python -m knee_solver.core.specimen_variants "$specimen" "$variant" --seed "$seed" --strain-sd 0.005 --stiffness-log-sd 0.10
   for activity in deep_knee_bend gait; do
     out="bags/reference/${specimen}_${activity}"
-    rm -rf "$out" "$out.logs"
-    ros2 run kks_rig run_experiment --specimen "$variant" --activity "$activity" --seed "$seed" \
-      --bag "$out" --compare-with none --record-topics /optotrak/kinematics /kks/rig_state /clock
-    rm -rf "$out.logs" "$out.recorder.log"
+    rm -rf "$out" "$out.logs" "$out.recorder.log"
+    if ros2 run kks_rig run_experiment --specimen "$variant" --activity "$activity" --seed "$seed" \
+        --bag "$out" --compare-with none --record-topics /optotrak/kinematics /kks/rig_state /clock; then
+      rm -rf "$out.logs" "$out.recorder.log"
+    else
+      # a failed run is no reference: keep only its logs, under bags/ (not tracked)
+      failed+=("${specimen}_${activity}")
+      rm -rf "$out" "$out.recorder.log"
+      rm -rf "bags/${specimen}_${activity}.failed.logs" && mv "$out.logs" "bags/${specimen}_${activity}.failed.logs" 2>/dev/null || true
+    fi
   done
 done
-du -sh bags/reference/*
+du -sh bags/reference/* 2>/dev/null || true
+if [[ ${#failed[@]} -gt 0 ]]; then
+  echo "make_reference_bags: failed (logs in bags/<name>.failed.logs/): ${failed[*]}" >&2
+  exit 1
+fi

@@ -123,10 +123,13 @@ def test_deep_knee_bend_target_schedule_starts_at_settle_and_replays_the_target(
     for change in profile.target_schedule("flexion_rad", t_start_s=t0):
         schedule.schedule(*change)
     settle0 = profile.phase_bounds()["settle"][0]
+    return0 = profile.phase_bounds()["return"][0]
     t = np.arange(0.0, profile.duration_s + 1.0, 0.01)
     replayed = np.array([schedule.value(t0 + x) for x in t])
+    # the loop is open before the settle phase and from the return phase on
     assert np.all(np.isnan(replayed[t < settle0 - 1e-9]))
-    on = t >= settle0 + 1e-9
+    assert np.all(np.isnan(replayed[t >= return0 + 1e-9]))
+    on = (t >= settle0 + 1e-9) & (t < return0 - 1e-9)
     # linear between the 0.05 s samples: |error| <= max|f''| h^2 / 8 = 0.153 rad/s^2 * 0.05^2 / 8 s^2
     wave = profile.targets["flexion_rad"]
     bound = (wave.peak - wave.start) * 0.5 * (2 * math.pi / profile.cycle_s) ** 2 * profile.sample_period_s ** 2 / 8

@@ -22,8 +22,11 @@
 #   flexion at zero travel)), re-referenced by the experiment node to the
 #   measured flexion and the travel at goal start; 34 mm is the mean travel per
 #   radian ps_tka takes under 200 N between 10 and 100 deg. Before the settle
-#   phase the loop is open (without the hip load the knee cannot flex and the
-#   loop would only slacken the quadriceps).
+#   phase and from the return phase on the loop is open and the quadriceps
+#   follows the feedforward alone: while the hip load comes on or off the knee
+#   cannot flex under it, the loop would only slacken the quadriceps, and the
+#   patella then left the trochlea (ps_tka diverged at 6.5 deg at the end of
+#   the return phase with the loop closed).
 # - peak 105 deg, short of the seed's 110-120: the deepest target the solver
 #   completes here. With the loop the knee tracks 110 and 115 deg targets
 #   (within 1-3 deg), but every run to a 110, 115 or 120 deg target diverged near

@@ -448,12 +448,15 @@ class ActivityProfile:
     def target_schedule(self, name: str, *, t_start_s: float = 0.0) -> list[SetpointChange]:
         """A target's schedule (``flexion_rad``), times in simulation time from ``t_start_s``.
 
-        No value before the settle phase (a loop on it stays open while the
-        rig homes and the preload comes on: without the hip load the knee
-        cannot flex, and a flexion loop would only slacken the quadriceps);
-        from the settle phase on it is :meth:`target`: the cycle start value
-        through settle, the waveform samples through the run, the cycle end
-        value after it. Consecutive unchanged values are left out.
+        A loop on the target is closed only from the settle phase to the end
+        of the run: the schedule has no value (NaN) before the settle phase
+        and again from the return phase on. While the rig homes, the preload
+        comes on or the hip load comes off, the knee cannot flex under it and
+        a flexion loop would only slacken the quadriceps (the patella then
+        leaves the trochlea); the quadriceps follows its feedforward. From
+        the settle phase to the end of the run the schedule is
+        :meth:`target`: the cycle start value through settle, then the
+        waveform samples. Consecutive unchanged values are left out.
         """
         if name not in self.targets:
             raise KeyError(f"{self.source}: profile has no target {name!r}")
@@ -473,6 +476,7 @@ class ActivityProfile:
                     changes.append(SetpointChange(t_start_s + base + (samples[j - 1] if j > 0 else 0.0), value,
                                                   float(ramp)))
                     last = value
+        changes.append(SetpointChange(t_start_s + b["return"][0], math.nan, 0.0))
         return changes
 
     @property

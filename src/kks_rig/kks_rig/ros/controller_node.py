@@ -7,7 +7,7 @@ Subscribes
         future (an activity profile) takes effect at that simulation time; one
         stamped zero or in the past (a live `ros2 topic pub`) at the next tick.
         The quadriceps controller also keeps the knee flexion target
-        (name ``knee_flexion``, rad): while it has one, its travel setpoint is
+        (name ``knee_flexion``, rad; NaN = none): while it has one, its travel setpoint is
         the outer flexion loop's output (kks_rig.core.flexion_loop) on the
         flexion the hip and ankle flexion encoders measure, with the channel's
         own schedule as the loop's feedforward.
@@ -111,7 +111,8 @@ class ControllerNode(Node):
 
     def setpoint_callback(self, msg: ActuatorSetpoint) -> None:
         if msg.name == TARGET_NAME and self.flexion_gains is not None:
-            if msg.ramp_time_s < 0.0 or not math.isfinite(msg.value):
+            # a NaN target opens the loop (the travel follows the channel's own schedule)
+            if msg.ramp_time_s < 0.0 or math.isinf(msg.value):
                 self.get_logger().warning(f"/kks/setpoint: ignored flexion target {msg.value}, "
                                           f"ramp_time_s {msg.ramp_time_s}")
                 return
