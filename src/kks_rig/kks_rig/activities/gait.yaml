@@ -24,8 +24,15 @@
 # - I-E torque (+ internal) -> ankle_ie, scale 0.3 (+ about the tibial long
 #   axis is internal for a right knee; mirrored for a left knee).
 # - flexion -> targets.flexion_rad, produced by the quadriceps (position
-#   control) through the open-loop feedforward below plus the experiment
-#   node's closed loop.
+#   control) through the open-loop feedforward below alone: the flexion loop
+#   of the deep knee bend (flexion_loop: true) is not closed here, its 0.05 m/s
+#   travel rate limit is far below the ~0.4 m/s a 1 s swing needs.
+# - Status: no bundled specimen completes this profile yet. ps_tka (as
+#   tested) at heel strike, as the axial load rises to 780 N, flexes from 2 to
+#   23 deg in 0.15 s, then whips into hyperextension and the run faults on the
+#   ankle I-E load limit (5.5 s); stretched to a 10 s cycle with the flexion
+#   loop closed it buckles from 15 to 29 deg under the 770 N axial load and
+#   the patella flips at 1.7 kN of quadriceps load (issue 5).
 # - ankle M-L load, ankle V-V torque and hip flexion torque 0.
 # Values SI, channel signs for a right knee.
 format: kneesim-activity/1
