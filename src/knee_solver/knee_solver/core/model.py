@@ -126,45 +126,77 @@ def _pair_map(R, p, m, s, A, t):
 
 
 @njit(cache=True)
-def _contact_moved(cargs, cref, R, p, margin_m):
-    """True when some slave point may have moved by more than the active-set margin allows.
+def _pair_moved(cargs, cref, R, p, margin_m, k):
+    """True when a slave point of pair ``k`` may have moved by more than the active-set margin allows.
 
-    ``cref`` (n_pairs, 12): slave-to-master map (A row major, t) at the last
-    selection (NaN: none yet). A slave point x (|x| <= |c| + r, the pair's
-    sample sphere) moves in the master frame by at most
-    ``||dA||_F (|c| + r) + |dt|``; the trilinear field is sqrt(3)-Lipschitz,
-    so a sample left out (trilinear phi > margin at selection) stays above
-    the kernel's screen while ``sqrt(3) * that bound < margin - screen``.
+    ``cref`` (n_pairs, 12): slave-to-master map (A row major, t) at the pair's
+    last selection (NaN: none yet). A slave point x of the pair's sample sphere
+    (centre c, radius r, slave frame) moves in the master frame by
+    ``dA x + dt = (dA c + dt) + dA (x - c)``, at most
+    ``|dA c + dt| + ||dA||_F r``: the motion of the sphere's centre plus its
+    rotation over the radius. (Bounding ``dA x`` by ``||dA||_F (|c| + r)``
+    instead charges the rotation over the distance to the slave origin --
+    the tibia's is ~0.4 m from the joint.) The trilinear field is
+    sqrt(3)-Lipschitz, so a sample left out (trilinear phi > margin at
+    selection) stays above the kernel's screen while
+    ``sqrt(3) * that bound < margin - screen``.
     """
     pair_int = cargs[3]
     pair_real = cargs[4]
     grid_real = cargs[2]
+    if not (cref[k, 0] == cref[k, 0]):
+        return True
     A = np.empty((3, 3))
     t = np.empty(3)
-    for k in range(pair_int.shape[0]):
-        if not (cref[k, 0] == cref[k, 0]):
-            return True
-        _pair_map(R, p, pair_int[k, 0], pair_int[k, 1], A, t)
-        da = 0.0
-        for i in range(3):
-            for j in range(3):
-                da += (A[i, j] - cref[k, 3 * i + j]) ** 2
-        dt2 = (t[0] - cref[k, 9]) ** 2 + (t[1] - cref[k, 10]) ** 2 + (t[2] - cref[k, 11]) ** 2
-        reach = math.sqrt(pair_real[k, 3] ** 2 + pair_real[k, 4] ** 2 + pair_real[k, 5] ** 2) + pair_real[k, 6]
-        bound = math.sqrt(da) * reach + math.sqrt(dt2)
-        if math.sqrt(3.0) * bound >= margin_m - grid_real[pair_int[k, 2], 5]:
-            return True
-    return False
+    _pair_map(R, p, pair_int[k, 0], pair_int[k, 1], A, t)
+    da = 0.0
+    for i in range(3):
+        for j in range(3):
+            da += (A[i, j] - cref[k, 3 * i + j]) ** 2
+    dc2 = 0.0
+    for i in range(3):
+        dci = t[i] - cref[k, 9 + i]
+        for j in range(3):
+            dci += (A[i, j] - cref[k, 3 * i + j]) * pair_real[k, 3 + j]
+        dc2 += dci * dci
+    bound = math.sqrt(dc2) + math.sqrt(da) * pair_real[k, 6]
+    return math.sqrt(3.0) * bound >= margin_m - grid_real[pair_int[k, 2], 5]
+
+
+def active_set_arrays(kernel_args):
+    """Empty contact active-set arrays for ``ContactModel.kernel_args`` (see :func:`_contact_select`).
+
+    Each pair owns a fixed slot range in the cluster, patch and sample arrays
+    (its full count, plus one spare start entry per pair in the cluster and
+    patch arrays), so one pair is reselected without moving the others.
+    Grid, pair_real and settings are shared with the full arrays. Initially
+    every sample is selected (what the selective mass scaling reads when the
+    active set is off).
+    """
+    n_pairs = kernel_args[3].shape[0]
+    cl, pa, sa = kernel_args[5], kernel_args[7], kernel_args[9]
+    cact = (kernel_args[0], kernel_args[1], kernel_args[2], np.array(kernel_args[3], copy=True), kernel_args[4],
+            np.zeros((cl.shape[0] + n_pairs, cl.shape[1])), np.zeros(cl.shape[0] + n_pairs + 1, dtype=np.int64),
+            np.zeros((pa.shape[0] + n_pairs, pa.shape[1])), np.zeros(pa.shape[0] + n_pairs + 1, dtype=np.int64),
+            np.zeros_like(sa), kernel_args[10])
+    R = np.repeat(np.eye(3)[None], B.N_BODIES, axis=0)
+    p = np.zeros((B.N_BODIES, 3))
+    cref = np.zeros((n_pairs, 12))
+    for k in range(n_pairs):
+        _contact_select(kernel_args, cact, cref, R, p, math.inf, k)
+    return cact
 
 
 @njit(cache=True)
-def _contact_select(cargs, cact, cref, R, p, margin_m):
-    """Fill the active-set kernel arrays ``cact`` with the samples whose trilinear phi <= margin.
+def _contact_select(cargs, cact, cref, R, p, margin_m, k):
+    """Fill pair ``k``'s slots of the active-set arrays ``cact`` with its samples whose trilinear phi <= margin.
 
     Clusters and patches keep their original bounding spheres (they still
     bound the subset) and the samples their original order, so
     ``contact_kernel(*cact, ...)`` returns exactly what ``contact_kernel(*cargs, ...)``
-    returns while :func:`_contact_moved` is False.
+    returns while :func:`_pair_moved` is False for every pair. Pair k's slots
+    (:func:`active_set_arrays`) start at its first full cluster / patch index
+    plus k, and at its first full sample index. Returns the number of samples selected.
     """
     grid_values = cargs[0]
     grid_int = cargs[1]
@@ -183,74 +215,88 @@ def _contact_select(cargs, cact, cref, R, p, margin_m):
     a_sample_real = cact[9]
     A = np.empty((3, 3))
     t = np.empty(3)
-    n_cl = 0
-    n_pa = 0
-    n_sa = 0
-    a_cps[0] = 0
-    a_pss[0] = 0
     sq3 = math.sqrt(3.0)
-    for k in range(pair_int.shape[0]):
-        m = pair_int[k, 0]
-        s = pair_int[k, 1]
-        g = pair_int[k, 2]
-        _pair_map(R, p, m, s, A, t)
-        for i in range(3):
-            for j in range(3):
-                cref[k, 3 * i + j] = A[i, j]
-            cref[k, 9 + i] = t[i]
-        off = grid_int[g, 0]
-        nx = grid_int[g, 1]
-        ny = grid_int[g, 2]
-        nz = grid_int[g, 3]
-        inv_h = grid_real[g, 4]
-        ox = grid_real[g, 0]
-        oy = grid_real[g, 1]
-        oz = grid_real[g, 2]
-        a_pair_int[k, 4] = n_cl
-        for cl in range(pair_int[k, 4], pair_int[k, 5]):
-            bx, by, bz = cluster_real[cl, 0], cluster_real[cl, 1], cluster_real[cl, 2]
-            phi_c = ct._trilinear_index(
+    m = pair_int[k, 0]
+    s = pair_int[k, 1]
+    g = pair_int[k, 2]
+    cl0 = pair_int[k, 4]
+    n_cl = cl0 + k
+    n_pa = cluster_patch_start[cl0] + k
+    n_sa0 = patch_sample_start[cluster_patch_start[cl0]]
+    n_sa = n_sa0
+    a_cps[n_cl] = n_pa
+    a_pss[n_pa] = n_sa
+    _pair_map(R, p, m, s, A, t)
+    for i in range(3):
+        for j in range(3):
+            cref[k, 3 * i + j] = A[i, j]
+        cref[k, 9 + i] = t[i]
+    off = grid_int[g, 0]
+    nx = grid_int[g, 1]
+    ny = grid_int[g, 2]
+    nz = grid_int[g, 3]
+    inv_h = grid_real[g, 4]
+    ox = grid_real[g, 0]
+    oy = grid_real[g, 1]
+    oz = grid_real[g, 2]
+    a_pair_int[k, 4] = n_cl
+    for cl in range(pair_int[k, 4], pair_int[k, 5]):
+        bx, by, bz = cluster_real[cl, 0], cluster_real[cl, 1], cluster_real[cl, 2]
+        phi_c = ct._trilinear_index(
+            grid_values, off, nx, ny, nz,
+            ((A[0, 0] * bx + A[0, 1] * by + A[0, 2] * bz + t[0]) - ox) * inv_h,
+            ((A[1, 0] * bx + A[1, 1] * by + A[1, 2] * bz + t[1]) - oy) * inv_h,
+            ((A[2, 0] * bx + A[2, 1] * by + A[2, 2] * bz + t[2]) - oz) * inv_h)
+        if phi_c - sq3 * cluster_real[cl, 3] > margin_m:
+            continue
+        patches_before = n_pa
+        for q in range(cluster_patch_start[cl], cluster_patch_start[cl + 1]):
+            bx, by, bz = patch_real[q, 0], patch_real[q, 1], patch_real[q, 2]
+            phi_q = ct._trilinear_index(
                 grid_values, off, nx, ny, nz,
                 ((A[0, 0] * bx + A[0, 1] * by + A[0, 2] * bz + t[0]) - ox) * inv_h,
                 ((A[1, 0] * bx + A[1, 1] * by + A[1, 2] * bz + t[1]) - oy) * inv_h,
                 ((A[2, 0] * bx + A[2, 1] * by + A[2, 2] * bz + t[2]) - oz) * inv_h)
-            if phi_c - sq3 * cluster_real[cl, 3] > margin_m:
+            if phi_q - sq3 * patch_real[q, 3] > margin_m:
                 continue
-            patches_before = n_pa
-            for q in range(cluster_patch_start[cl], cluster_patch_start[cl + 1]):
-                bx, by, bz = patch_real[q, 0], patch_real[q, 1], patch_real[q, 2]
-                phi_q = ct._trilinear_index(
+            samples_before = n_sa
+            for n in range(patch_sample_start[q], patch_sample_start[q + 1]):
+                sx, sy, sz = sample_real[n, 0], sample_real[n, 1], sample_real[n, 2]
+                phi = ct._trilinear_index(
                     grid_values, off, nx, ny, nz,
-                    ((A[0, 0] * bx + A[0, 1] * by + A[0, 2] * bz + t[0]) - ox) * inv_h,
-                    ((A[1, 0] * bx + A[1, 1] * by + A[1, 2] * bz + t[1]) - oy) * inv_h,
-                    ((A[2, 0] * bx + A[2, 1] * by + A[2, 2] * bz + t[2]) - oz) * inv_h)
-                if phi_q - sq3 * patch_real[q, 3] > margin_m:
+                    ((A[0, 0] * sx + A[0, 1] * sy + A[0, 2] * sz + t[0]) - ox) * inv_h,
+                    ((A[1, 0] * sx + A[1, 1] * sy + A[1, 2] * sz + t[1]) - oy) * inv_h,
+                    ((A[2, 0] * sx + A[2, 1] * sy + A[2, 2] * sz + t[2]) - oz) * inv_h)
+                if phi > margin_m:
                     continue
-                samples_before = n_sa
-                for n in range(patch_sample_start[q], patch_sample_start[q + 1]):
-                    sx, sy, sz = sample_real[n, 0], sample_real[n, 1], sample_real[n, 2]
-                    phi = ct._trilinear_index(
-                        grid_values, off, nx, ny, nz,
-                        ((A[0, 0] * sx + A[0, 1] * sy + A[0, 2] * sz + t[0]) - ox) * inv_h,
-                        ((A[1, 0] * sx + A[1, 1] * sy + A[1, 2] * sz + t[1]) - oy) * inv_h,
-                        ((A[2, 0] * sx + A[2, 1] * sy + A[2, 2] * sz + t[2]) - oz) * inv_h)
-                    if phi > margin_m:
-                        continue
-                    for c in range(sample_real.shape[1]):
-                        a_sample_real[n_sa, c] = sample_real[n, c]
-                    n_sa += 1
-                if n_sa > samples_before:
-                    for c in range(patch_real.shape[1]):
-                        a_patch_real[n_pa, c] = patch_real[q, c]
-                    n_pa += 1
-                    a_pss[n_pa] = n_sa
-            if n_pa > patches_before:
-                for c in range(cluster_real.shape[1]):
-                    a_cluster_real[n_cl, c] = cluster_real[cl, c]
-                n_cl += 1
-                a_cps[n_cl] = n_pa
-        a_pair_int[k, 5] = n_cl
-    return n_sa
+                for c in range(sample_real.shape[1]):
+                    a_sample_real[n_sa, c] = sample_real[n, c]
+                n_sa += 1
+            if n_sa > samples_before:
+                for c in range(patch_real.shape[1]):
+                    a_patch_real[n_pa, c] = patch_real[q, c]
+                n_pa += 1
+                a_pss[n_pa] = n_sa
+        if n_pa > patches_before:
+            for c in range(cluster_real.shape[1]):
+                a_cluster_real[n_cl, c] = cluster_real[cl, c]
+            n_cl += 1
+            a_cps[n_cl] = n_pa
+    a_pair_int[k, 5] = n_cl
+    return n_sa - n_sa0
+
+
+@njit(cache=True)
+def _contact_update(cargs, cact, cref, R, p, margin_m):
+    """Reselect the active set of every pair that may have moved too far (:func:`_pair_moved`).
+
+    Returns the number of pairs reselected."""
+    n = 0
+    for k in range(cargs[3].shape[0]):
+        if _pair_moved(cargs, cref, R, p, margin_m, k):
+            _contact_select(cargs, cact, cref, R, p, margin_m, k)
+            n += 1
+    return n
 
 
 # ---------------------------------------------------------------- the step kernel
@@ -364,8 +410,7 @@ def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx
     _zero(ws.node_f)
     margin = prm.contact_margin_m[0]
     if margin > 0.0:
-        if _contact_moved(cargs, cref, R, p, margin):
-            _contact_select(cargs, cact, cref, R, p, margin)
+        _contact_update(cargs, cact, cref, R, p, margin)
         ct.contact_kernel(*cact, R, p, ws.v, ws.w, ws.Fc, ws.Mc, ws.stats)
     else:
         ct.contact_kernel(*cargs, R, p, ws.v, ws.w, ws.Fc, ws.Mc, ws.stats)
@@ -1224,7 +1269,7 @@ class KneeModel:
         self.bundle_names = tuple(ligaments.bundle_names)
         self._largs = ligaments.kernel_args
         full = self.contact.kernel_args
-        self._cact = tuple(a if i in (0, 1, 2, 4, 10) else np.array(a, copy=True) for i, a in enumerate(full))
+        self._cact = active_set_arrays(full)
         self._cref = np.full((self.contact.n_pairs, 12), np.nan)
         cm = self.contact
         self._pair_normal = np.zeros((cm.n_pairs, 3))
