@@ -7,7 +7,9 @@ and the experiment node (which starts the recorder), each with ``ros2 run``
 in its own process group; sends one RunActivity goal; prints the summary and
 the bag's path; and stops every process it started, also on Ctrl-C or
 SIGTERM. This is what a launch file would do, written out because the launch
-package is not available here.
+package is not available here. ``--rig composed`` runs the solver and the
+controllers in one process (``kks_rig composed_rig``) instead: same nodes,
+same lockstep, same results, less DDS traffic.
 """
 
 from __future__ import annotations
@@ -35,10 +37,10 @@ class Process:
     def output(self) -> str:
         return self.log_path.read_text(errors="replace")
 
-    def wait_for(self, text: str, timeout_s: float) -> None:
+    def wait_for(self, text: str, timeout_s: float, count: int = 1) -> None:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            if text in self.output():
+            if self.output().count(text) >= count:
                 return
             if self.popen.poll() is not None:
                 raise RuntimeError(f"{self.name} exited with {self.popen.returncode} before it was ready; "
@@ -70,6 +72,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--bag", default="", help="output bag directory (default bags/<activity>_<time>)")
     parser.add_argument("--no-record", action="store_true", help="do not record a bag")
     parser.add_argument("--mode", default="lockstep", choices=["lockstep", "free_running"])
+    parser.add_argument("--rig", default="distributed", choices=["distributed", "composed"],
+                        help="solver and controllers as separate processes (default) or composed in one")
     parser.add_argument("--record-topics", nargs="+", default=None, help="topics to record (default: all of the run)")
     parser.add_argument("--compare-with", default="auto",
                         help="reference bag to compare the run with ('auto': bags/reference/<specimen>_<activity>; 'none')")
@@ -104,13 +108,20 @@ def main(argv=None) -> int:
     node = rclpy.create_node("run_experiment")
     try:
         print(f"kneesim: starting the rig (logs in {log_dir}/)", flush=True)
-        solver = Process("solver", ["ros2", "run", "knee_solver", "solver_node", *ros_args, "-p", f"mode:={args.mode}"],
-                         log_dir)
-        processes.append(solver)
-        for channel in CONTROLLED:
-            controller_args = ["--ros-args", "-p", f"config_path:={args.controller_config}"] if args.controller_config else []
-            processes.append(Process(f"{channel}_controller", ["ros2", "run", "kks_rig", f"{channel}_controller",
-                                                               *controller_args], log_dir))
+        controller_args = ["-p", f"config_path:={args.controller_config}"] if args.controller_config else []
+        if args.rig == "composed":
+            # solver and controllers in one process (kks_rig composed_rig): same nodes, same lockstep
+            solver = Process("rig", ["ros2", "run", "kks_rig", "composed_rig", *ros_args, "-p", f"mode:={args.mode}",
+                                     *controller_args], log_dir)
+            processes.append(solver)
+        else:
+            solver = Process("solver", ["ros2", "run", "knee_solver", "solver_node", *ros_args,
+                                        "-p", f"mode:={args.mode}"], log_dir)
+            processes.append(solver)
+            for channel in CONTROLLED:
+                processes.append(Process(f"{channel}_controller", ["ros2", "run", "kks_rig", f"{channel}_controller",
+                                                                   *(["--ros-args", *controller_args]
+                                                                     if controller_args else [])], log_dir))
         processes.append(Process("optotrak", ["ros2", "run", "kks_rig", "optotrak_node", *ros_args,
                                               "-p", f"seed:={args.seed}"], log_dir))
         experiment_args = [*ros_args, "-p", f"bag_dir:={bag.parent}"]
@@ -119,8 +130,11 @@ def main(argv=None) -> int:
         experiment = Process("experiment", ["ros2", "run", "kks_rig", "experiment_node", *experiment_args], log_dir)
         processes.append(experiment)
         solver.wait_for("loaded", timeout_s=900)
-        for proc in processes[1:1 + len(CONTROLLED)]:
-            proc.wait_for("joined lockstep", timeout_s=120)
+        if args.rig == "composed":
+            solver.wait_for("joined lockstep", timeout_s=120, count=len(CONTROLLED))
+        else:
+            for proc in processes[1:1 + len(CONTROLLED)]:
+                proc.wait_for("joined lockstep", timeout_s=120)
         experiment.wait_for("ready", timeout_s=120)
 
         client = ActionClient(node, RunActivity, "/experiment/run_activity")
