@@ -174,3 +174,35 @@ def test_deep_knee_bend_is_deterministic(specimen):
         runs.append((m.state_vector(), r["flexion_rad"], m.work.copy()))
     for x, y in zip(runs[0], runs[1]):
         np.testing.assert_array_equal(x, y)
+
+
+def test_deep_knee_bend_passes_120_deg_without_patellar_rotation_instability(specimen):
+    """Deep flexion: the DKB driven to a 120 deg target passes 120 deg (the flexion loop
+    overshoots it) with no period-two oscillation of the patella. Without the load stiffness
+    of the tendon and contact forces in the patella's selective mass, the patella's rotation
+    about its contact patch (physical inertia ~1e-5 kg m^2, ~200 N m/rad of kN tendon forces
+    turning with it) exceeded the stability limit from ~75 deg: an odd-even oscillation of
+    10-70 um grew with flexion and diverged at ~127 deg (measured at 78..127 deg)."""
+    m = km.KneeModel(specimen, rg.load_rig_config())
+    step = m.step
+    amplitude_m = []
+
+    def step_by_increment(n_steps, commands=None, **kw):
+        x = []
+        for _ in range(n_steps):
+            step(1, commands)
+            x.append(m.patella_com_m.copy())
+        x = np.asarray(x)
+        # amplitude of the period-two component (the central-difference instability's signature)
+        amplitude_m.append(np.max(np.abs(x[2:] - 2.0 * x[1:-1] + x[:-2])) / 4.0)
+
+    m.step = step_by_increment
+    r = kf.deep_knee_bend(m, duration_s=12.0, hip_load_n=-200.0, low_deg=10.0, high_deg=120.0,
+                          max_ticks=1100, record_every_ticks=10)
+    flex = np.degrees(r["flexion_rad"])
+    assert np.all(np.isfinite(r["q"])) and np.all(np.isfinite(m.state_vector()))
+    assert flex.max() >= 120.0, flex.max()
+    # measured with the fix: < 3 um anywhere (start-up and flexion-loop transients), ~0.1 um beyond 90 deg
+    assert np.max(amplitude_m) < 5e-6, (np.max(amplitude_m), int(np.argmax(amplitude_m)))
+    assert np.max(r["kinetic_j"]) < 1.0
+    assert np.min(r["contact_n"][5:, 2]) > 10.0       # the patella stays on the femoral component

@@ -63,6 +63,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+import dataclasses
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -316,8 +317,9 @@ class StepParams(NamedTuple):
     wrap_every: np.ndarray        # (1,) int64, increments between wrapped-path refreshes
     contact_margin_m: np.ndarray  # (1,) active-set margin m (0: every sample every increment)
     pair_normal: np.ndarray       # (n_pairs, 3) area-weighted mean slave normal, slave frame
-    mass_scaling: np.ndarray      # (8,): selective on, contact area factor, area floor m^2, membrane segments,
-    #                               safety, increments between updates, near-contact distance m, floor radius m
+    mass_scaling: np.ndarray      # (10,): selective on, contact area factor, area floor m^2, membrane segments,
+    #                               safety, increments between updates, near-contact distance m, floor radius m,
+    #                               isotropic share, patella load-stiffness factor
 
 
 class _Work(NamedTuple):
@@ -623,6 +625,17 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
     end stops, position servos and the flexion hold. ``C_est``: regularized
     contact friction ``mu N / v_s`` (isotropic), joint damping and friction
     regularization, servo and stop damping.
+
+    Load (geometric) stiffness of the patella: a force F applied at a point r
+    from the patella's COM turns with the patella, which adds
+    ``(r . F) I - r F^T`` (norm at most ``|r| |F|``) to its rotational
+    stiffness whatever the force's own stiffness. The tendon, retinaculum and
+    contact forces on the patella (kN in deep flexion, 20-30 mm from its
+    COM) make this ~100-200 N m/rad, several times the axial-spring
+    stiffness along rotations about the contact patch, where the patella's
+    physical inertia is ~1e-5 kg m^2; so ``sum |r| |F|`` over those forces is
+    added isotropically to the patella's rotation (the rig bodies' inertias
+    are orders of magnitude above such terms over ``omega_a^2``).
     """
     ms = prm.mass_scaling
     dt = prm.dt_s[0]
@@ -665,6 +678,7 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
     nw = np.empty(3)
     d = np.empty(3)
     near_idx = np.empty(cact[9].shape[0], dtype=np.int64)
+    k_load = 0.0      # N m/rad, load stiffness bound of the forces on the patella
     for k in range(pair_int.shape[0]):
         m = pair_int[k, 0]
         sl = pair_int[k, 1]
@@ -764,6 +778,12 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
                 K6[i, j] += kfl * nw[i] * nw[j] + (kiso if i == j else 0.0)
                 K6[3 + i, 3 + j] += rot_floor * ((1.0 if i == j else 0.0) - nw[i] * nw[j])
         normal_force = ws.stats[k, ct.STAT_NORMAL_FORCE]
+        if (m == PATELLA or sl == PATELLA) and ws.stats[k, ct.STAT_N_CONTACT] > 0:
+            # load stiffness of the contact force about the patella's COM (see the docstring)
+            fnorm = math.sqrt(ws.stats[k, 0] ** 2 + ws.stats[k, 1] ** 2 + ws.stats[k, 2] ** 2)
+            lever = math.sqrt((ws.stats[k, ct.STAT_COP] - pc[0]) ** 2 + (ws.stats[k, ct.STAT_COP + 1] - pc[1]) ** 2
+                              + (ws.stats[k, ct.STAT_COP + 2] - pc[2]) ** 2)
+            k_load += fnorm * lever
         c_fr = pair_real[k, 2] * normal_force / v_scale
         _point_jacobians(rig, ws.Lax, ws.Lorg, sl, x, pc, Jt, Jr)
         _point_jacobians(rig, ws.Lax, ws.Lorg, m, x, pc, Jt2, Jr2)
@@ -805,6 +825,10 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
             xb[i] = p[b_, i] + R[b_, i, 0] * im[f, 0] + R[b_, i, 1] * im[f, 1] + R[b_, i, 2] * im[f, 2]
             u[i] = xb[i] - xa[i]
         ln = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+        for e in range(2):
+            if (a_ if e == 0 else b_) == PATELLA:
+                xe = xa if e == 0 else xb
+                k_load += abs(ws.ff[f]) * math.sqrt((xe[0] - pc[0]) ** 2 + (xe[1] - pc[1]) ** 2 + (xe[2] - pc[2]) ** 2)
         if ln < 1e-12:
             continue
         for i in range(3):
@@ -825,6 +849,8 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
                 Je[0, j] = (u[0] * (Jt2[0, j] - Jt[0, j]) + u[1] * (Jt2[1, j] - Jt[1, j])
                             + u[2] * (Jt2[2, j] - Jt[2, j]))
             _add_outer(madd, kf / wa2, Je, 1)
+    for i in range(3):
+        madd[10 + i, 10 + i] += ms[9] * k_load / wa2
     # rig coordinates: stops, servos, damping and friction regularization
     for j in range(7):
         kj = rig.stop_stiffness[j]
@@ -1085,6 +1111,112 @@ def _kinetic_nodes(node_mass, nv):
     return ke
 
 
+# ---------------------------------------------------------------- the static kernels (quasi-static Newton)
+
+@njit(cache=True)
+def _static_residual(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts, wc_body, wc_n, wc_arc,
+                     refresh, ws, idx, nf, out):
+    """Out-of-balance generalized forces at rest (every rate zero), the free degrees of freedom only.
+
+    ``out`` (nf + 3 n_nodes,) float64: ``f13[idx[:nf]]`` (the free rig coordinates, N or N m; the
+    patella's force N and moment about its COM N m, world) then the membrane node forces (N). The
+    same sums as ``_advance``'s residual, so a zero of this is its static equilibrium; velocity-
+    dependent forces (damping, regularized friction, gyroscopic terms) vanish at rest.
+    """
+    n_nodes = nx.shape[0]
+    zero7 = np.zeros(7)
+    z3 = np.zeros(3)
+    zn = np.zeros((n_nodes, 3))
+    _evaluate(rig, cargs, cact, cref, largs, prm, q, zero7, pc, pq, z3, z3, act, nx, zn, wc_pts, wc_body, wc_n,
+              wc_arc, refresh, ws)
+    g = rig.gravity_m_per_s2
+    m_phys = rig.patella_mass_kg[0]
+    for i in range(nf):
+        j = idx[i]
+        if j < 7:
+            out[i] = ws.Qa[j] + ws.Qloss[j] + ws.Qc[j] + ws.Ql[j] + ws.Qe[j] + ws.Qh[j] - ws.h[j]
+        elif j < 10:
+            k = j - 7
+            out[i] = ws.pat[0, k] + ws.pat[2, k] + ws.pat[4, k] + m_phys * g[k]
+        else:
+            k = j - 10
+            out[i] = ws.pat[1, k] + ws.pat[3, k] + ws.pat[5, k]
+    for n in range(n_nodes):
+        for i in range(3):
+            out[nf + 3 * n + i] = ws.node_f[n, i]
+
+
+@njit(cache=True)
+def _static_perturb(q, pc, pq, nx, idx, nf, k, h):
+    """Move free degree of freedom ``k`` (numbering of ``_static_residual``) by ``h`` (m or rad; a
+    patella rotation about the world axis)."""
+    if k < nf:
+        j = idx[k]
+        if j < 7:
+            q[j] += h
+        elif j < 10:
+            pc[j - 7] += h
+        else:
+            w = np.zeros(3)
+            w[j - 10] = h
+            pq[:] = quat_integrate(pq, w, 1.0)
+    else:
+        n = (k - nf) // 3
+        nx[n, (k - nf) % 3] += h
+
+
+@njit(cache=True)
+def _static_jacobian(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts, wc_body, wc_n, wc_arc,
+                     idx, nf, h, r0, J):
+    """Residual ``r0`` (n,) at the current state (wrapped paths refreshed) and its forward-difference
+    Jacobian ``J`` (n, n), ``J[:, k] = (r(x + h_k e_k) - r0) / h_k`` with the wrapped paths frozen
+    (their tangent points are stationary points of the path length, so the first-order forces are
+    those of the sliding path). ``h`` (n,) m or rad. State arrays are restored exactly."""
+    n = r0.shape[0]
+    ws = _workspace(cargs[3].shape[0], largs[11].shape[0], largs[0].shape[0], nx.shape[0])
+    _static_residual(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts, wc_body, wc_n, wc_arc,
+                     True, ws, idx, nf, r0)
+    r = np.zeros(n)
+    q0 = q.copy()
+    pc0 = pc.copy()
+    pq0 = pq.copy()
+    for k in range(n):
+        _static_perturb(q, pc, pq, nx, idx, nf, k, h[k])
+        _static_residual(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts, wc_body, wc_n, wc_arc,
+                         False, ws, idx, nf, r)
+        for i in range(n):
+            J[i, k] = (r[i] - r0[i]) / h[k]
+        if k < nf:
+            q[:] = q0
+            pc[:] = pc0
+            pq[:] = pq0
+        else:
+            nx[(k - nf) // 3, (k - nf) % 3] -= h[k]
+
+
+@njit(cache=True)
+def _static_trial(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts, wc_body, wc_n, wc_arc,
+                  idx, nf, dx, r):
+    """Apply the step ``dx`` (n,) to the state (patella rotation as a world rotation vector) and
+    return the residual there in ``r`` (wrapped paths refreshed)."""
+    ws = _workspace(cargs[3].shape[0], largs[11].shape[0], largs[0].shape[0], nx.shape[0])
+    w = np.zeros(3)
+    for k in range(nf):
+        j = idx[k]
+        if j < 7:
+            q[j] += dx[k]
+        elif j < 10:
+            pc[j - 7] += dx[k]
+        else:
+            w[j - 10] = dx[k]
+    if w[0] != 0.0 or w[1] != 0.0 or w[2] != 0.0:
+        pq[:] = quat_integrate(pq, w, 1.0)
+    for k in range(nf, dx.shape[0]):
+        nx[(k - nf) // 3, (k - nf) % 3] += dx[k]
+    _static_residual(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts, wc_body, wc_n, wc_arc,
+                     True, ws, idx, nf, r)
+
+
 # ---------------------------------------------------------------- Python API
 
 @dataclass(frozen=True)
@@ -1109,6 +1241,10 @@ class ModelOptions:
         of that floor area as a disc of ``contact_floor_radius_m``), so a contact closing
         between updates is covered; ``contact_isotropic_share`` of that stiffness is added in
         every direction (normals vary over a patch and between updates)
+    patella_load_stiffness_factor : float, selective scaling: multiple of the load (geometric)
+        stiffness bound ``sum |r| |F|`` of the forces on the patella added to its rotation (see
+        ``_selective_mass``; 0 leaves it out, which let the patella's rotation go unstable
+        beyond ~75 deg flexion of the ps_tka deep knee bend)
     mass_update_every : int, increments between updates of the selective added mass
     contact_area_m2 : float, m^2, loaded contact area per pair assumed by the stiffness estimate
     expected_normal_force_n : float, N, normal force per pair for the friction-damping estimate
@@ -1147,6 +1283,7 @@ class ModelOptions:
     contact_floor_radius_m: float = 0.015
     contact_near_m: float = 5e-5
     contact_isotropic_share: float = 0.25
+    patella_load_stiffness_factor: float = 2.0
     mass_update_every: int = 5
     contact_area_m2: float = 4e-4
     expected_normal_force_n: float = 1500.0
@@ -1402,7 +1539,8 @@ class KneeModel:
                                    self.options.contact_area_factor, self.options.contact_area_floor_m2,
                                    float(self.ligaments.membrane.n_segments), self.options.safety,
                                    float(self.options.mass_update_every), self.options.contact_near_m,
-                                   self.options.contact_floor_radius_m, self.options.contact_isotropic_share]))
+                                   self.options.contact_floor_radius_m, self.options.contact_isotropic_share,
+                                   self.options.patella_load_stiffness_factor]))
 
     # ---------------------------------------------------------- stable increment
 
@@ -1594,8 +1732,10 @@ class KneeModel:
     def settle(self, *, modes: Mapping[str, str] | None = None, loads: Mapping[str, float] | None = None,
                body_loads: Sequence[BodyLoad] = (), hold_flexion_rad: float | None = None,
                force_tol_n: float = 0.05, moment_tol_nm: float = 0.005, kinetic_energy_tol_j: float = 1e-7,
-               max_iterations: int = 200_000, check_every: int = 200, viscous_rate_per_s: float = 0.0) -> SettleResult:
-        """Quasi-static equilibrium by dynamic relaxation.
+               max_iterations: int = 200_000, check_every: int = 200, viscous_rate_per_s: float = 0.0,
+               method: str = "relaxation", max_newton_iterations: int = 12,
+               newton_approach_force_n: float = 5.0, newton_approach_moment_nm: float = 0.5) -> SettleResult:
+        """Quasi-static equilibrium by dynamic relaxation or by a static Newton solve.
 
         Parameters
         ----------
@@ -1614,11 +1754,26 @@ class KneeModel:
             revolute coordinate or the patella; kinetic energy)
         max_iterations, check_every : int
         viscous_rate_per_s : float, extra mass-proportional damping
+        method : ``'relaxation'`` (default: dynamic relaxation, the explicit loop with
+            kinetic damping) or ``'newton'``: relaxation only until the residual is below
+            ``newton_approach_force_n`` / ``newton_approach_moment_nm`` (the large motions
+            are cheap for it; the slow tail, where soft modes creep under hundreds of kg of
+            fictitious mass, is what Newton removes), then :meth:`_settle_newton`, a damped
+            Newton solve of the same out-of-balance forces at rest with a finite-difference
+            Jacobian; if Newton does not converge, relaxation continues from its last
+            state. Both stop on the same force and moment tolerances; at rest the kinetic
+            energy is zero.
+        max_newton_iterations : int, Newton iterations before the fallback
+        newton_approach_force_n, newton_approach_moment_nm : float, N, N m, residual below
+            which ``'newton'`` starts Newton (at the start, or after relaxation chunks)
 
         Returns
         -------
-        SettleResult
+        SettleResult (``iterations``: explicit increments; for ``'newton'`` Newton
+        iterations plus the increments of the approach and of a fallback)
         """
+        if method not in ("relaxation", "newton"):
+            raise ValueError(f"method: {method!r} not 'relaxation' or 'newton'")
         mode = self.mode.copy()
         for name, m in (modes or {}).items():
             if name not in rg.CHANNEL_INDEX:
@@ -1658,20 +1813,43 @@ class KneeModel:
         residual = np.zeros(3)
         saved = [a.copy() for a in self._state_arrays()]
 
-        def relax(prm_):
+        def relax(prm_, ftol=force_tol_n, mtol=moment_tol_nm, ketol=kinetic_energy_tol_j, n_max=max_iterations):
             def chunk(n):
                 self._run(n, cmd, prm_, 0, residual)
                 return residual[2], residual[0], residual[1]
-            return itg.dynamic_relaxation(chunk, force_tol_n=force_tol_n, moment_tol_nm=moment_tol_nm,
-                                          kinetic_energy_tol_j=kinetic_energy_tol_j,
-                                          max_iterations=max_iterations, check_every=check_every)
+            return itg.dynamic_relaxation(chunk, force_tol_n=ftol, moment_tol_nm=mtol, kinetic_energy_tol_j=ketol,
+                                          max_iterations=n_max, check_every=check_every)
         try:
             self.rig.bandwidth_rad_per_s[:] = 1e12  # demands held exactly during relaxation
-            res = relax(prm)
+            if method == "newton":
+                extra = 0
+                self._run(0, cmd, prm, 0, residual)
+                if residual[0] > self.NEWTON_DIRECT_FACTOR * max(newton_approach_force_n, force_tol_n) or \
+                        residual[1] > self.NEWTON_DIRECT_FACTOR * max(newton_approach_moment_nm, moment_tol_nm):
+                    app = relax(prm, max(newton_approach_force_n, force_tol_n),
+                                max(newton_approach_moment_nm, moment_tol_nm), math.inf)
+                    extra = app.iterations
+                    self._zero_velocities()
+                    self.clock[1] = 0.0
+                    self.clock[2] = 0.0
+                if math.isfinite(residual[0]) and math.isfinite(residual[1]):
+                    nres = self._settle_newton(prm, force_tol_n, moment_tol_nm, max_newton_iterations)
+                    if nres.converged:
+                        self._zero_velocities()
+                        tf = self.tibiofemoral()
+                        return SettleResult(True, nres.residual_force_n, nres.residual_moment_nm, 0.0,
+                                            nres.iterations + extra, nres.message, float(tf.flexion_rad[0]))
+                    self.notes.append(f"settle: {nres.message}; relaxation from its last state")
+                    extra += nres.iterations
+                res = relax(prm, n_max=max(max_iterations - extra, check_every))
+                res = dataclasses.replace(res, iterations=res.iterations + extra)
+            else:
+                res = relax(prm)
             if not np.isfinite(res.kinetic_energy_j) and dt_relax > self.dt_s:
                 # the large relaxation increment failed for this system: start again at dt_s
                 for a, b in zip(self._state_arrays(), saved):
                     a[...] = b
+                self._cref[:] = np.nan  # the active set was selected at the diverged state: select afresh
                 self._zero_velocities()
                 self.clock[1] = 0.0
                 self.clock[2] = 0.0
@@ -1685,6 +1863,112 @@ class KneeModel:
         tf = self.tibiofemoral()
         return SettleResult(res.converged, res.residual_force_n, res.residual_moment_nm, res.kinetic_energy_j,
                             res.iterations, res.message, float(tf.flexion_rad[0]))
+
+    #: Newton step limits: largest change of a translational (m) and a rotational (rad) coordinate
+    NEWTON_MAX_STEP_M = 2e-3
+    NEWTON_MAX_STEP_RAD = 0.05
+    #: finite-difference steps of the Newton Jacobian, m and rad
+    NEWTON_FD_STEP_M = 1e-7
+    NEWTON_FD_STEP_RAD = 1e-6
+    #: lever (m) turning moments into forces in the line-search merit sum(f^2) + sum((m / lever)^2)
+    NEWTON_MERIT_LEVER_M = 0.05
+    #: a step is accepted while the merit grows less than this factor (non-monotone: a rotation step
+    #: along curved contact leaves the contact surface to second order, a large but cheaply corrected
+    #: force in the stiff normal direction that a monotone line search would refuse)
+    NEWTON_MERIT_GROWTH = 100.0
+    #: Newton starts at once when the starting imbalance is below this multiple of the approach
+    #: residual (a load step from an equilibrium); otherwise relaxation approaches first
+    NEWTON_DIRECT_FACTOR = 20.0
+
+    def _free_dofs(self, mode):
+        """Free degrees of freedom of the static solve: (idx (13,) int64 with the first nf used, nf,
+        is_force (n,) bool, fd step (n,) m or rad)."""
+        idx = np.zeros(13, dtype=np.int64)
+        nf = 0
+        for j in range(7):
+            if mode[j] != rg.MODE_FIXED:
+                idx[nf] = j
+                nf += 1
+        for j in range(7, 13):
+            idx[nf] = j
+            nf += 1
+        n = nf + 3 * self.ligaments.n_nodes
+        is_force = np.ones(n, dtype=bool)
+        for k in range(nf):
+            j = idx[k]
+            is_force[k] = (self.rig.jtype[j] == rg.JOINT_PRISMATIC) if j < 7 else j < 10
+        h = np.where(is_force, self.NEWTON_FD_STEP_M, self.NEWTON_FD_STEP_RAD)
+        return idx, nf, is_force, h
+
+    def _settle_newton(self, prm: StepParams, force_tol_n: float, moment_tol_nm: float,
+                       max_iterations: int) -> itg.RelaxationResult:
+        """Static equilibrium of the settle's system by damped Newton iterations from the current state.
+
+        Unknowns: the free rig coordinates, the patella's position and orientation (world rotation
+        vector increments) and the membrane nodes; equations: ``_static_residual`` = 0, the
+        out-of-balance forces at rest that ``_advance`` reports as the relaxation residual (so
+        both methods stop on the same quantity). Each iteration builds the forward-difference
+        Jacobian (n + 1 force evaluations), solves ``J dx = -r`` (least squares if singular:
+        a coordinate nothing loads, e.g. a free carriage, is left where it is), limits the step
+        to ``NEWTON_MAX_STEP_M`` / ``NEWTON_MAX_STEP_RAD`` and halves it until the merit
+        ``sum(f^2) + sum((m / NEWTON_MERIT_LEVER_M)^2)`` decreases (the Newton direction is a
+        descent direction of that merit).
+
+        Returns
+        -------
+        RelaxationResult (iterations: Newton iterations; kinetic energy 0). The state is the
+        last accepted iterate.
+        """
+        idx, nf, is_force, h = self._free_dofs(prm.mode)
+        n = is_force.size
+        scale = np.where(is_force, 1.0, 1.0 / self.NEWTON_MERIT_LEVER_M)
+        cap = np.where(is_force, self.NEWTON_MAX_STEP_M, self.NEWTON_MAX_STEP_RAD)
+        args = (self.rig, self.contact.kernel_args, self._cact, self._cref, self._largs, prm)
+        r = np.zeros(n)
+        rt = np.zeros(n)
+        J = np.zeros((n, n))
+        state = (self.q, self.patella_com_m, self.patella_quat, self.act, self.node_x,
+                 self.wrap_points_body_m, self.wrap_point_body, self.wrap_n_points, self.wrap_arc_length_m)
+        it = 0
+        best = math.inf
+        radius = 1.0
+        while True:
+            _static_jacobian(*args, *state, idx, nf, h, r, J)
+            rf = float(np.max(np.abs(r[is_force]), initial=0.0))
+            rm = float(np.max(np.abs(r[~is_force]), initial=0.0))
+            if not (math.isfinite(rf) and math.isfinite(rm)):
+                return itg.RelaxationResult(False, rf, rm, 0.0, it, "newton: non-finite forces")
+            if rf <= force_tol_n and rm <= moment_tol_nm:
+                return itg.RelaxationResult(True, rf, rm, 0.0, it, f"newton: converged in {it} iterations")
+            if it >= max_iterations:
+                return itg.RelaxationResult(False, rf, rm, 0.0, it, f"newton: not converged in {it} iterations")
+            it += 1
+            try:
+                dx = np.linalg.solve(J, -r)
+            except np.linalg.LinAlgError:
+                dx = np.linalg.lstsq(J, -r, rcond=None)[0]
+            phi0 = float(np.sum((scale * r) ** 2))
+            best = min(best, phi0)
+            big = float(np.max(np.abs(dx) / (radius * cap)))
+            if big > 1.0:
+                dx /= big
+            saved = [x.copy() for x in state]
+            alpha = 1.0
+            for _ in range(12):
+                _static_trial(*args, *state, idx, nf, alpha * dx, rt)
+                if np.all(np.isfinite(rt)) and float(np.sum((scale * rt) ** 2)) < self.NEWTON_MERIT_GROWTH * phi0:
+                    break
+                for x, y in zip(state, saved):
+                    x[...] = y
+                alpha *= 0.5
+            else:
+                return itg.RelaxationResult(False, rf, rm, 0.0, it, "newton: line search failed")
+            phi = float(np.sum((scale * rt) ** 2))
+            if phi < best:
+                radius = min(1.0, 2.0 * radius)
+            elif phi > phi0:
+                # a non-monotone step that did not beat the best iterate (e.g. a two-cycle): shrink the limit
+                radius = max(0.5 * radius, 1e-3)
 
     def _state_arrays(self):
         return (self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v, self.patella_w, self.act,
