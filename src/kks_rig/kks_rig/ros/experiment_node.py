@@ -121,6 +121,8 @@ class ExperimentNode(Node):
         self.monitor: RunMonitor | None = None
         self.profile = None
         self.t_start_s = math.nan
+        self.last_monitored_tick = -1
+        self.last_kinematics_s = -math.inf
 
         self.setpoint_pub = self.create_publisher(ActuatorSetpoint, "/kks/setpoint", SETPOINT_QOS)
         self.create_subscription(RigState, "/kks/rig_state", self.rig_state_callback, LOCKSTEP_QOS,
@@ -139,28 +141,36 @@ class ExperimentNode(Node):
         with self.lock:
             self.latest_rig = msg
             monitor, profile = self.monitor, self.profile
-        if monitor is None or msg.run_state != RigState.RUN_RUNNING:
-            return
-        t = _stamp_s(msg.header.stamp) - self.t_start_s
-        if profile.phase_at(t).name != "run":
-            return
-        monitor.mark(_stamp_s(msg.header.stamp), time.monotonic())
-        for a in msg.actuators:
-            if a.mode == ActuatorState.MODE_LOAD:
-                monitor.add_tracking(a.name, a.setpoint, a.load, UNITS.get(a.name, "N m"))
-            elif a.mode == ActuatorState.MODE_POSITION:
-                monitor.add_tracking(a.name, a.setpoint, a.position, UNITS.get(a.name, "rad"))
-            if a.name == "quadriceps":
-                monitor.add_quadriceps_load(a.load)
+            if monitor is None or msg.run_state != RigState.RUN_RUNNING:
+                return
+            # every tick once (the solver re-sends a tick it waits on; callbacks may run
+            # concurrently), so the summary is the same for the same run
+            if msg.tick <= self.last_monitored_tick:
+                return
+            self.last_monitored_tick = msg.tick
+            t = _stamp_s(msg.header.stamp) - self.t_start_s
+            if profile.phase_at(t).name != "run":
+                return
+            monitor.mark(_stamp_s(msg.header.stamp), time.monotonic())
+            for a in msg.actuators:
+                if a.mode == ActuatorState.MODE_LOAD:
+                    monitor.add_tracking(a.name, a.setpoint, a.load, UNITS.get(a.name, "N m"))
+                elif a.mode == ActuatorState.MODE_POSITION:
+                    monitor.add_tracking(a.name, a.setpoint, a.position, UNITS.get(a.name, "rad"))
+                if a.name == "quadriceps":
+                    monitor.add_quadriceps_load(a.load)
 
     def kinematics_callback(self, msg: KneeKinematics) -> None:
         with self.lock:
             self.latest_kinematics = msg
             monitor, profile, t_start_s = self.monitor, self.profile, self.t_start_s
-        if monitor is not None and msg.valid and math.isfinite(t_start_s):
+            stamp_s = _stamp_s(msg.header.stamp)
+            if monitor is None or not msg.valid or not math.isfinite(t_start_s) or stamp_s <= self.last_kinematics_s:
+                return
+            self.last_kinematics_s = stamp_s
             # the flexion range of the activity's cycles (run phase), like the tracking
             # statistics: home, preload and return move from and to the mounting pose
-            t_profile_s = _stamp_s(msg.header.stamp) - t_start_s
+            t_profile_s = stamp_s - t_start_s
             if profile.phase_at(t_profile_s).name == "run":
                 monitor.add_flexion(msg.tibiofemoral.flexion_rad)
                 if "flexion_rad" in profile.targets:
@@ -243,6 +253,8 @@ class ExperimentNode(Node):
                 self.t_start_s = t0
                 self.profile = profile
                 self.monitor = RunMonitor()
+                self.last_monitored_tick = -1
+                self.last_kinematics_s = -math.inf
             response = self._set_run_state(SetRunState.Request.RESUME, f"activity {profile.name}")
             if response is None or not response.success:
                 return self._fail(goal_handle, "the solver refused to run: "
