@@ -1,6 +1,17 @@
-"""Benchmark: phase I and II of the dual-phase calibration vs dual_annealing and CMA-ES on the same cost.
+"""Benchmark: laxity-test speed per settle method, then phase I and II of the dual-phase calibration vs
+dual_annealing and CMA-ES on the same cost.
 
     python src/calibration/benchmarks/bench_calibration.py [--config tka_dual_phase] [--evals N] [--workers K]
+    python src/calibration/benchmarks/bench_calibration.py --laxity-only [--angles-deg 30 60 90]
+
+First table (issue 6): the config's cost protocol on its specimen with the phase I
+ligaments, one flexion angle at a time, run with ``settle.method: relaxation`` (the
+reference path: dynamic relaxation throughout) and ``settle.method: newton``
+(relaxation until near equilibrium, then a static Newton solve), side by side in
+one process after a JIT warm-up of both: seconds per angle, the largest response
+difference between the two (deg), evaluations per minute (an evaluation runs every
+angle of the protocol) and the projected phase I wall time (the phase's max_evals
+over the annealer's workers, which evaluate a sweep in parallel).
 
 The 'experiment' is the default specimen (ps_tka) with its 16 variables
 perturbed to a known 'true' set (seeded, within the bounds) measured with the
@@ -25,6 +36,72 @@ from pathlib import Path
 import numpy as np
 
 
+def laxity_speed_table(study, *, angles_rad=None, methods=("relaxation", "newton"), workers: int = 1) -> list[dict]:
+    """Time one laxity angle of ``study.protocol`` per settle method; prints the table, returns its rows.
+
+    Rows: ``{"flexion_rad", "<method>_s", "<method>_steps_converged", "max_diff_deg"}`` per angle, then the
+    totals (``flexion_rad`` NaN). ``max_diff_deg``: largest |response difference| of the second method
+    from the first over the angle's load steps (deg; m for force tests, reported in mm).
+    """
+    from calibration.core.cost import _base_parts
+    from knee_solver.core.model import ModelOptions
+    from knee_solver.core.protocols import build_laxity_model, parse_protocol, run_laxity
+
+    spec, contact = _base_parts(str(Path(study.specimen_dir).resolve()))
+    first = study.annealing.phases[0]
+    rep = study.representation[first.name]
+    base = study.protocol.to_dict()
+    angles = list(angles_rad) if angles_rad is not None else list(study.protocol.flexion_rad)
+
+    def protocol(method, flexion, loads=None):
+        d = {**base, "flexion_rad": [float(flexion)], "settle": {**base["settle"], "method": method}}
+        if loads is not None:
+            d["tests"] = [{**t, "loads": loads} for t in base["tests"]]
+        return parse_protocol(d, source=f"{study.protocol.source} ({method})")
+
+    model = build_laxity_model(spec, study.protocol, options=ModelOptions(ligament_representation=rep),
+                               contact_model=contact)
+    for m in methods:  # JIT warm-up of both paths
+        run_laxity(model, protocol(m, angles[0], loads=[float(base["tests"][0]["loads"][-1])]))
+    rows = []
+    for a in angles:
+        row = {"flexion_rad": a}
+        curves = {}
+        for m in methods:
+            t = time.perf_counter()
+            curves[m] = run_laxity(model, protocol(m, a))
+            row[f"{m}_s"] = time.perf_counter() - t
+            row[f"{m}_steps_converged"] = (sum(int(c.converged.sum()) for c in curves[m]),
+                                           sum(c.converged.size for c in curves[m]))
+        diffs = [np.abs(x.response - y.response).max() * (180.0 / math.pi if x.curve_kind == "torque" else 1e3)
+                 for x, y in zip(curves[methods[0]], curves[methods[-1]])]
+        row["max_diff_deg"] = float(max(diffs))
+        rows.append(row)
+    total = {"flexion_rad": float("nan"), "max_diff_deg": max(r["max_diff_deg"] for r in rows)}
+    for m in methods:
+        total[f"{m}_s"] = sum(r[f"{m}_s"] for r in rows)
+    rows.append(total)
+    n_steps = sum(t.loads.size - int(np.any(t.loads == 0)) for t in study.protocol.tests)
+    print(f"laxity speed: {study.protocol.name} on {Path(study.specimen_dir).name}, {rep} ligaments, "
+          f"{n_steps} load steps per angle; {methods[0]} (before) vs {methods[-1]} (after)")
+    print(f"{'flexion_deg':>11s} {'before_s':>9s} {'after_s':>9s} {'speedup':>8s} {'max_diff_deg':>12s} "
+          f"{'converged_before':>16s} {'converged_after':>15s}")
+    for r in rows[:-1]:
+        b, a_ = r[f"{methods[0]}_s"], r[f"{methods[-1]}_s"]
+        cb, ca = r[f"{methods[0]}_steps_converged"], r[f"{methods[-1]}_steps_converged"]
+        print(f"{math.degrees(r['flexion_rad']):11.1f} {b:9.2f} {a_:9.2f} {b / a_:8.2f} {r['max_diff_deg']:12.3f} "
+              f"{f'{cb[0]}/{cb[1]}':>16s} {f'{ca[0]}/{ca[1]}':>15s}")
+    b, a_ = total[f"{methods[0]}_s"], total[f"{methods[-1]}_s"]
+    print(f"{'per angle':>11s} {b / len(angles):9.2f} {a_ / len(angles):9.2f} {b / a_:8.2f} {total['max_diff_deg']:12.3f}")
+    n_eval_angles = len(study.protocol.flexion_rad)
+    for label, sec in (("before", b), ("after", a_)):
+        per_eval = sec / len(angles) * n_eval_angles
+        print(f"{label}: {per_eval:.1f} s per evaluation ({n_eval_angles} angles), "
+              f"{60.0 / per_eval:.1f} evaluations per minute per worker; projected phase I "
+              f"({first.max_evals} evaluations, {workers} workers): {first.max_evals * per_eval / workers / 60.0:.1f} min")
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--config", default="tka_dual_phase")
@@ -32,13 +109,19 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--skip", nargs="*", default=[], choices=["phase_ii", "dual_annealing", "cma"])
+    ap.add_argument("--laxity-only", action="store_true", help="print the laxity speed table only")
+    ap.add_argument("--angles-deg", nargs="*", type=float, default=None,
+                    help="flexion angles of the laxity speed table (default: the protocol's)")
     args = ap.parse_args(argv)
-    from calibration.core import calibrate as cal
     from calibration.core.cost import evaluate_curves
     from calibration.core.curves import Curve, write_curves_csv
     from calibration.core.study import available_workers, costs_for, load_study, run_calibration
 
     study = load_study(args.config)
+    laxity_speed_table(study, angles_rad=None if args.angles_deg is None else [math.radians(a) for a in args.angles_deg],
+                       workers=args.workers or available_workers())
+    if args.laxity_only:
+        return 0
     variables = study.annealing.variables
     rng = np.random.default_rng(args.seed)
     lo = np.array([v.lower for v in variables])

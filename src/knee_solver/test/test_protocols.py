@@ -48,6 +48,7 @@ def test_bundled_protocols_load_with_the_stated_loads_and_angles():
     ({"tests": [{"load_kind": "ie_torque", "loads": [1, 1]}]}, "tests[0].loads"),
     ({"tests": [{"load_kind": "ie_torque", "loads": ["5"]}]}, "tests[0].loads[0]"),
     ({"settle": {"max_iterations": 1.5}}, "settle.max_iterations"),
+    ({"settle": {"method": "implicit"}}, "settle.method"),
     ({"bogus": 1}, "bogus"),
 ])
 def test_protocol_errors_name_the_file_and_field(changes, field):
@@ -195,3 +196,31 @@ def test_short_ie_run_on_ps_tka_rotates_with_the_torque_and_restores_the_unloade
     assert abs(tf.flexion_rad[0] - curve.settled_flexion_rad) < 1e-12
     with pytest.raises(P.LaxityCanceled):
         P.run_laxity(model, prot, progress=lambda s: True)
+
+
+@pytest.mark.slow
+def test_newton_settle_gives_the_relaxation_reference_curve_on_ps_tka_at_30_deg(ps_tka):
+    """The fast path (settle.method newton: relaxation to near equilibrium, then a static Newton solve of
+    the same out-of-balance forces) against the reference (dynamic relaxation throughout) on the
+    calibration cost's I-E test at 30 deg, +/-5 and +/-8 N m, both at the protocol tolerances.
+
+    Tolerance 0.1 deg: each path stops within 0.02 N m of moment balance, which on ps_tka's I-E
+    stiffness at 5-10 N m (about 1 N m per deg) is 0.02 deg per curve point; the unloaded reference
+    state, which every response is relative to, creeps by a few hundredths of a degree more
+    between checks (measured difference of the two paths on the full 12-step curve: 0.022 deg).
+    A wrong Newton equilibrium (sign, missing force group, stale contact set) is off by degrees.
+    At least one load step must be a Newton solve alone (fewer than ``check_every`` increments, no
+    relaxation fallback), so the comparison is not relaxation against relaxation."""
+    from knee_solver.core.model import ModelOptions
+
+    curves = {}
+    for method in ("relaxation", "newton"):
+        prot = P.parse_protocol(_raw(settle={"method": method},
+                                     tests=[{"name": "ie_torque", "load_kind": "ie_torque", "loads": [-8, -5, 5, 8]}]))
+        model = P.build_laxity_model(ps_tka, prot, options=ModelOptions(ligament_representation="spring"))
+        (curves[method],) = P.run_laxity(model, prot)
+    ref, fast = curves["relaxation"], curves["newton"]
+    assert ref.converged.all() and fast.converged.all()
+    assert np.degrees(np.abs(fast.response - ref.response)).max() < 0.1
+    assert fast.response[0] < -math.radians(10) and fast.response[3] > math.radians(5)
+    assert np.any(fast.iterations < prot.settle.check_every), fast.iterations

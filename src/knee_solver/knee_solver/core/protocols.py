@@ -65,6 +65,7 @@ __all__ = [
     "LOAD_KINDS",
     "LaxityTest",
     "SettleSettings",
+    "SETTLE_METHODS",
     "LaxityProtocol",
     "LaxityProtocolError",
     "LaxityStep",
@@ -95,7 +96,9 @@ LOAD_KINDS = {
 _TOP_KEYS = {"format", "name", "description", "flexion_deg", "flexion_rad", "compression_n", "gravity",
              "modes", "settle", "tests"}
 _TEST_KEYS = {"name", "load_kind", "loads", "flexion_deg", "flexion_rad"}
-_SETTLE_KEYS = {"force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j", "max_iterations", "check_every"}
+_SETTLE_KEYS = {"force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j", "max_iterations", "check_every", "method"}
+#: settle methods of a protocol (``KneeModel.settle(method=...)``)
+SETTLE_METHODS = ("relaxation", "newton")
 
 
 class LaxityProtocolError(ValueError):
@@ -126,13 +129,23 @@ class LaxityTest:
 
 @dataclass(frozen=True)
 class SettleSettings:
-    """Tolerances of every ``KneeModel.settle`` call of a protocol (see its docstring)."""
+    """Tolerances and method of every ``KneeModel.settle`` call of a protocol (see its docstring).
+
+    ``method``: ``'relaxation'`` (default: dynamic relaxation throughout, the reference path) or
+    ``'newton'`` (relaxation only until near equilibrium, then a static Newton solve of the same
+    out-of-balance forces; ``KneeModel.settle``). On ps_tka's calibration protocol the Newton
+    path matches the reference within 0.05 deg at 30 and 90 deg but not at 60 deg, where the
+    two settle external-torque steps into equilibria up to 1.2 deg apart, and it is faster
+    only where relaxation stalls (``bench_calibration.py`` prints both), so it is opt-in.
+    ``kinetic_energy_tol_j`` applies to relaxation only (a Newton equilibrium is at rest).
+    """
 
     force_tol_n: float = 0.2
     moment_tol_nm: float = 0.02
     kinetic_energy_tol_j: float = 1e-6
     max_iterations: int = 40_000
     check_every: int = 200
+    method: str = "relaxation"
 
 
 @dataclass(frozen=True)
@@ -204,7 +217,8 @@ class LaxityCurveResult:
     response : (n,) float64, rad or m, relative to the unloaded settled state
     converged : (n,) bool
     residual_force_n, residual_moment_nm : (n,) float64, N, N m, at the end of each settle
-    iterations : (n,) int64, explicit increments of each settle
+    iterations : (n,) int64, explicit increments of each settle (``settle.method: newton``:
+        Newton iterations plus the increments of its relaxation approach or fallback)
     """
 
     test: str
@@ -305,6 +319,10 @@ def parse_protocol(raw: Any, *, source: str = "<protocol>") -> LaxityProtocol:
     for key in ("force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j"):
         if key in st_raw:
             st[key] = _num(source, f"settle.{key}", st_raw[key], positive=True)
+    if "method" in st_raw:
+        if st_raw["method"] not in SETTLE_METHODS:
+            _fail(source, "settle.method", f"{st_raw['method']!r} not one of {list(SETTLE_METHODS)}")
+        st["method"] = st_raw["method"]
     for key in ("max_iterations", "check_every"):
         if key in st_raw:
             v = _num(source, f"settle.{key}", st_raw[key], positive=True)
@@ -417,7 +435,13 @@ def build_laxity_model(specimen: Specimen, protocol: LaxityProtocol, *, rig_conf
 
 
 class _Snapshot:
-    """Every writable ndarray attribute of the model, restored in place (kernels keep their views)."""
+    """Every writable ndarray attribute of the model, restored in place (kernels keep their views).
+
+    The contact active set (``model._cact``, a tuple of arrays, with its reference poses
+    ``model._cref``) is a cache: restoring the reference poses without the selection made at
+    them would leave a stale selection that misses samples in contact, so the restore marks
+    it for reselection instead (the next force evaluation selects afresh, exactly).
+    """
 
     def __init__(self, model):
         self.saved = {k: v.copy() for k, v in vars(model).items()
@@ -426,6 +450,9 @@ class _Snapshot:
     def restore(self, model):
         for k, v in self.saved.items():
             getattr(model, k)[...] = v
+        cref = getattr(model, "_cref", None)
+        if cref is not None:
+            cref[...] = np.nan
 
 
 def _load_vector(model, kind: str, value: float):
@@ -482,7 +509,7 @@ def run_laxity(model, protocol: LaxityProtocol, *,
     st = protocol.settle
     kw = dict(force_tol_n=st.force_tol_n, moment_tol_nm=st.moment_tol_nm,
               kinetic_energy_tol_j=st.kinetic_energy_tol_j, max_iterations=st.max_iterations,
-              check_every=st.check_every)
+              check_every=st.check_every, method=st.method)
     modes = dict(protocol.modes)
     hip = _hip_command_n(model, protocol)
     angles = sorted({a for t in protocol.tests for a in protocol.angles(t)})
