@@ -39,7 +39,7 @@ def test_bundled_profiles_drive_every_channel_with_the_quadriceps_in_position(dk
 
 def test_deep_knee_bend_waveform_at_known_times(dkb):
     run0 = dkb.run_start_s
-    peak_deg = 105.0
+    peak_deg = 110.0
     flexion = dkb.target("flexion_rad", run0 + np.array([0.0, 3.75, 7.5, 15.0]))
     np.testing.assert_allclose(flexion, np.array([10.0, 0.5 * (10.0 + peak_deg), peak_deg, 10.0]) * DEG, atol=1e-7)
     # quadriceps feedforward travel: -34 mm per rad of flexion from zero travel at 0 rad, closed in the loop

@@ -8,8 +8,8 @@
 # - hip_is: constant 200 N compressive (-200 N on the channel; + is up). 200 N
 #   is the default hip load of AnyBody's KKS-like model (METHODS Appendix A6).
 # - cycle_s: 15 s, a quasi-static pace for a servo-hydraulic rig with a cadaver
-#   (peak flexion rate pi * 95 deg / 15 s = 20 deg/s). Stretch it freely.
-# - flexion: haversine 10 -> 105 -> 10 deg (zero rate at both ends).
+#   (peak flexion rate pi * 100 deg / 15 s = 21 deg/s). Stretch it freely.
+# - flexion: haversine 10 -> 110 -> 10 deg (zero rate at both ends).
 # - quadriceps: position control in closed loop on knee flexion, as a KKS
 #   operator runs it (flexion_loop: true; kks_rig/core/flexion_loop.py, gains in
 #   config/controllers.yaml). The experiment node sends the flexion target
@@ -27,20 +27,23 @@
 #   cannot flex under it, the loop would only slacken the quadriceps, and the
 #   patella then left the trochlea (ps_tka diverged at 6.5 deg at the end of
 #   the return phase with the loop closed).
-# - peak 105 deg, short of the seed's 110-120: the deepest target the solver
-#   completes here. With the loop the knee tracks 110 and 115 deg targets
-#   (within 1-3 deg), but every run to a 110, 115 or 120 deg target diverged near
-#   the flexion reversal, at 110-122 deg of knee flexion on ps_tka: the patella
-#   chatters (patellofemoral flexion and lateral tilt jumping 2-5 deg from one
-#   5 ms tick to the next under ~3 kN of patellofemoral contact and 1.6-2 kN of
-#   quadriceps load, tibia ~32 deg externally rotated, medial compartment off),
-#   then flips off the trochlea and the state goes non-finite; see issue 4.
+# - peak 110 deg, the low end of the seed's 110-120: the deepest target that
+#   completes on ps_tka and ps_tka "as tested" (112 deg reached, 1.2 deg RMS
+#   from the target). A 120 deg target completes on ps_tka as tested (121.4 deg
+#   reached) but not on ps_tka: its tibia drifts laterally past the ankle M-L
+#   carriage's +-0.10 m travel at 117.6 deg (travel-limit fault). Before the
+#   solver's patella fix (selective mass for the patella's load stiffness)
+#   every 110-120 deg target diverged near the flexion reversal, the patella
+#   chattering from tick to tick under ~3 kN of contact, then flipping.
+#   cr_tka stalls at 26-28 deg (its PCL and ALC carry the hip load) and
+#   natural as tested diverged at 94 deg before that fix (patella, 2.1 kN of
+#   quadriceps load); neither was run again since.
 # - every other load channel 0 (hip flexion and ankle V-V are free on the
 #   standard KKS; load control at zero is the same).
 # Values SI (N, N m, m, rad, s), channel signs for a right knee.
 format: kneesim-activity/1
 name: deep_knee_bend
-description: Knee flexion 10-105-10 deg under a constant 200 N compressive hip load, ankle I-E torque and M-L load zero
+description: Knee flexion 10-110-10 deg under a constant 200 N compressive hip load, ankle I-E torque and M-L load zero
 units: {length: m, force: N, angle: rad, time: s}
 cycle_s: 15.0
 cycles: 1
@@ -51,7 +54,7 @@ phases:
   settle_s: 1.0
   return_s: 3.0            # back to the start travel, hip load off
 targets:
-  flexion_rad: {type: haversine, start: 0.17453293, peak: 1.8325957}  # 10 deg -> 105 deg
+  flexion_rad: {type: haversine, start: 0.17453293, peak: 1.9198622}  # 10 deg -> 110 deg
 channels:
   quadriceps:
     mode: position
