@@ -50,4 +50,5 @@ def test_calibration_recovers_a_known_specimens_envelope(tmp_path):
     result, summary = run_calibration(study, tmp_path / "experiment.csv", tmp_path / "out", workers=2, outputs=False)
     assert summary["rms_after_deg"] < 1.0
     assert summary["rms_after_deg"] < summary["rms_before_deg"]
-    assert result.nfev == 40
+    # the annealer stops at its NEPS criterion or at the 40-evaluation budget, whichever comes first
+    assert 0 < result.nfev <= 40 and result.success
