@@ -15,7 +15,7 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.context import Context  # noqa: E402
 from rclpy.duration import Duration  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from knee_bags.core.bagio import BagReader, BagWriter, _salvage, recover_bag  # noqa: E402
 
@@ -267,9 +267,13 @@ def test_recorder_records_built_knee_msgs(tmp_path, client):
     knee_msgs = pytest.importorskip('knee_msgs.msg')
     from knee_bags.core import channels as ch
 
+    # transient local: the recorder's reader may match this writer a moment after the
+    # writer matched it (discovery is not symmetric); a volatile reader then skips what
+    # was written in between, here the first message now and then
     pub = client.node.create_publisher(knee_msgs.RigState, '/rig/state',
                                        QoSProfile(depth=100,
-                                                  reliability=ReliabilityPolicy.RELIABLE))
+                                                  reliability=ReliabilityPolicy.RELIABLE,
+                                                  durability=DurabilityPolicy.TRANSIENT_LOCAL))
     bag = tmp_path / 'rig'
     proc = _start('knee_bags.ros.recorder_node', '-o', str(bag), '/rig/state',
                   '--stamp-source', 'header')
@@ -296,3 +300,39 @@ def test_recorder_records_built_knee_msgs(tmp_path, client):
     assert [r.get('machine.quadriceps.load') for _, r in rows] == [None, 100.0, None, 300.0,
                                                                    None]
     assert reader.topics['/rig/state'].type_hash.startswith('RIHS01_')
+
+
+def test_stopping_the_recorder_writes_messages_delivered_but_not_yet_handed_over(tmp_path, client):
+    """A message acknowledged to its publisher is in the bag even if the executor never ran its callback.
+
+    The recorder node is built in this process and never spun: every message
+    sits in its DDS reader when close() runs, as one does when SIGINT stops the
+    executor right after the message arrived (seen once in CI: five acked
+    messages, an empty bag).
+    """
+    from std_msgs.msg import String
+
+    from knee_bags.core.cli import build_parser, record_options
+    from knee_bags.ros.recorder_node import RecorderNode
+
+    topic = '/drain_check/text'
+    pub = client.node.create_publisher(String, topic, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    assert not rclpy.ok(), 'the default context is in use elsewhere in this process'
+    rclpy.init(domain_id=DOMAIN_ID)
+    node = None
+    try:
+        bag = tmp_path / 'drained'
+        node = RecorderNode(record_options(build_parser().parse_args(['record', '-o', str(bag), topic])))
+        client.wait_until(lambda: (node.discovery_callback(), topic in node.recorded_topics)[1], 'topic discovered')
+        client.wait_until(lambda: pub.get_subscription_count() >= 1, 'recorder subscription')
+        for k in range(5):
+            pub.publish(String(data=f'message {k}'))
+        assert pub.wait_for_all_acked(Duration(seconds=TIMEOUT_S))
+        rclpy.shutdown()  # what rclpy's SIGINT handler does before the recorder's finally block runs
+        node.close()
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    texts = [m.data for _, m in BagReader(bag).decoded()]
+    assert texts == [f'message {k}' for k in range(5)]

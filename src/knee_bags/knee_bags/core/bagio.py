@@ -666,7 +666,7 @@ class BagReader:
                 reader = make_reader(stream)
                 header = reader.get_header()
                 summary = reader.get_summary()
-            except (McapError, ValueError, EOFError) as exc:
+            except (McapError, ValueError, EOFError, struct.error) as exc:
                 raise BagError(f'{file}: not a readable MCAP file ({exc}); try recover') from exc
             if header.profile != PROFILE:
                 raise BagError(f'{file}: MCAP profile is {header.profile!r}, not {PROFILE!r}')

@@ -129,8 +129,38 @@ class RecorderNode(Node):
         """Topics subscribed so far."""
         return sorted(self._recorded)
 
+    def drain(self) -> int:
+        """Write what the subscriptions hold but the executor has not handed over yet.
+
+        A message can reach the recorder's DDS reader (and be acknowledged to its
+        publisher) just before a SIGINT stops the executor; it is taken here so
+        that stopping the recorder never loses a delivered message. Works after
+        the context was shut down: the readers live until the node is destroyed.
+        """
+        n = 0
+        for topic, subscription in self._recorded.items():
+            while True:
+                try:
+                    with subscription.handle:
+                        taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+                except Exception as exc:  # noqa: BLE001 - a reader that cannot be read is reported, not fatal
+                    self.get_logger().warning(f'{topic}: could not drain: {exc}')
+                    break
+                if taken is None:
+                    break
+                try:
+                    subscription.callback(taken[0])
+                except Exception as exc:  # noqa: BLE001 - the bag must still be finished
+                    self.get_logger().error(f'{topic}: a message taken at stop was not written: {exc}')
+                    continue
+                n += 1
+        return n
+
     def close(self) -> None:
-        """Stop recording and finish the bag."""
+        """Stop recording (after draining the readers) and finish the bag."""
+        drained = self.drain()
+        if drained:
+            self.get_logger().info(f'{drained} messages taken from the readers at stop')
         for subscription in self._recorded.values():
             self.destroy_subscription(subscription)
         self._recorded.clear()
