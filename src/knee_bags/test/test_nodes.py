@@ -15,7 +15,7 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.context import Context  # noqa: E402
 from rclpy.duration import Duration  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from knee_bags.core.bagio import BagReader, BagWriter, _salvage, recover_bag  # noqa: E402
 
@@ -267,18 +267,29 @@ def test_recorder_records_built_knee_msgs(tmp_path, client):
     knee_msgs = pytest.importorskip('knee_msgs.msg')
     from knee_bags.core import channels as ch
 
-    # transient local: the recorder's reader may match this writer a moment after the
-    # writer matched it (discovery is not symmetric); a volatile reader then skips what
-    # was written in between, here the first message now and then
     pub = client.node.create_publisher(knee_msgs.RigState, '/rig/state',
                                        QoSProfile(depth=100,
-                                                  reliability=ReliabilityPolicy.RELIABLE,
-                                                  durability=DurabilityPolicy.TRANSIENT_LOCAL))
+                                                  reliability=ReliabilityPolicy.RELIABLE))
     bag = tmp_path / 'rig'
     proc = _start('knee_bags.ros.recorder_node', '-o', str(bag), '/rig/state',
-                  '--stamp-source', 'header')
+                  '--stamp-source', 'header', '--flush-period', '0.1')
     try:
         client.wait_until(lambda: pub.get_subscription_count() >= 1, 'recorder subscription')
+        # The writer can match the recorder's reader before the reader matches the writer
+        # (discovery is not symmetric); what is written in between never reaches a volatile
+        # reader. Prime until a message is seen in the flushed file, then send the real ones.
+        primed = [0]
+
+        def recorder_receives():
+            msg = knee_msgs.RigState()
+            msg.header.stamp.sec = 6
+            msg.header.stamp.nanosec = primed[0]
+            primed[0] += 1
+            pub.publish(msg)
+            time.sleep(0.05)
+            mcap = bag / 'rig_0.mcap'
+            return mcap.is_file() and any(type(r).__name__ == 'Message' for r in _salvage(mcap)[0])
+        client.wait_until(recorder_receives, 'first message in the flushed bag')
         for tick in range(5):
             msg = knee_msgs.RigState()
             msg.header.stamp.sec = 7
@@ -295,7 +306,8 @@ def test_recorder_records_built_knee_msgs(tmp_path, client):
         out = _stop(proc)
     assert proc.returncode == 0, out
     reader = BagReader(bag)
-    rows = [(raw.log_time_ns, ch.rig_values(m)) for raw, m in reader.decoded()]
+    rows = [(raw.log_time_ns, ch.rig_values(m)) for raw, m in reader.decoded()
+            if raw.log_time_ns >= 7_000_000_000]  # the priming messages are stamped 6 s
     assert [t for t, _ in rows] == [7_000_000_000 + k for k in range(5)]
     assert [r.get('machine.quadriceps.load') for _, r in rows] == [None, 100.0, None, 300.0,
                                                                    None]
