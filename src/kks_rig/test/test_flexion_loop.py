@@ -8,7 +8,8 @@ import pytest
 from kks_rig.core.activity import ActivityError, activities_dir, load_activity, parse_activity
 from kks_rig.core.flexion_loop import (FlexionLoopConfigError, FlexionLoopGains, FlexionLoopState,
                                        flexion_loop_gains_from_mapping, flexion_loop_update,
-                                       load_flexion_loop_gains, measured_knee_flexion_rad)
+                                       load_flexion_loop_gains, measured_knee_flexion_from_encoders,
+                                       measured_knee_flexion_rad)
 from kks_rig.core.pid import PidGains, PidState, pid_update
 from kks_rig.core.setpoint import SetpointSchedule
 
@@ -97,6 +98,13 @@ def test_measured_flexion_is_the_ankle_minus_hip_encoder_rotation():
     assert measured_knee_flexion_rad(0.0, 0.3) == pytest.approx(0.3)
     assert measured_knee_flexion_rad(-0.5, 0.5, 0.1) == pytest.approx(1.1)
     assert measured_knee_flexion_rad(0.3, 0.0) == pytest.approx(-0.3)
+
+
+def test_measured_flexion_from_encoders_needs_both_flexion_channels():
+    positions = {"hip_is": -0.2, "hip_flexion": -0.5, "ankle_flexion": 0.5, "quadriceps": 0.01}
+    assert measured_knee_flexion_from_encoders(positions, 0.1) == pytest.approx(1.1)
+    assert measured_knee_flexion_from_encoders({"ankle_flexion": 0.5}) is None
+    assert measured_knee_flexion_from_encoders({"hip_flexion": 0.5}) is None
 
 
 def test_bad_inputs_and_config_fields_are_named():

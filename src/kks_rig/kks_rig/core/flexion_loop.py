@@ -35,6 +35,7 @@ from typing import Mapping
 import yaml
 
 __all__ = ["FlexionLoopGains", "FlexionLoopState", "FlexionLoopConfigError", "measured_knee_flexion_rad",
+           "measured_knee_flexion_from_encoders",
            "flexion_loop_update", "load_flexion_loop_gains", "TARGET_NAME"]
 
 #: Name of the flexion target on /kks/setpoint (knee_msgs/ActuatorSetpoint.name).
@@ -106,6 +107,21 @@ def measured_knee_flexion_rad(hip_flexion_rad: float, ankle_flexion_rad: float,
     Grood-Suntay flexion by a fraction of a degree.
     """
     return flexion_at_mounting_rad + (ankle_flexion_rad - hip_flexion_rad)
+
+
+def measured_knee_flexion_from_encoders(positions: Mapping[str, float],
+                                        flexion_at_mounting_rad: float = 0.0) -> float | None:
+    """:func:`measured_knee_flexion_rad` from a channel -> encoder position map, rad.
+
+    ``positions`` maps actuator channel names (``RigState.actuators[].name``)
+    to their measured positions; None when the hip or ankle flexion encoder is
+    missing from it.
+    """
+    hip = positions.get("hip_flexion")
+    ankle = positions.get("ankle_flexion")
+    if hip is None or ankle is None:
+        return None
+    return measured_knee_flexion_rad(hip, ankle, flexion_at_mounting_rad)
 
 
 def flexion_loop_update(gains: FlexionLoopGains, state: FlexionLoopState, flexion_target_rad: float,

@@ -36,7 +36,7 @@ from knee_msgs.srv import RegisterController
 
 from ..core.channels import CHANNELS, ControllerConfigError, load_controller_config
 from ..core.flexion_loop import (TARGET_NAME, FlexionLoopConfigError, FlexionLoopState, flexion_loop_update,
-                                 load_flexion_loop_gains, measured_knee_flexion_rad)
+                                 load_flexion_loop_gains, measured_knee_flexion_from_encoders)
 from ..core.pid import PidState, pid_update
 from ..core.setpoint import SetpointSchedule
 
@@ -144,11 +144,9 @@ class ControllerNode(Node):
         running = msg.run_state in (RigState.RUN_RUNNING, RigState.RUN_HOLD) and state.mode != ActuatorState.MODE_SAFE
         target_rad = self.flexion_target.value(t_s)
         if running and msg.control_period_s > 0.0 and math.isfinite(target_rad):
-            hip = next((a for a in msg.actuators if a.name == "hip_flexion"), None)
-            ankle = next((a for a in msg.actuators if a.name == "ankle_flexion"), None)
-            if hip is not None and ankle is not None:
-                flexion_rad = measured_knee_flexion_rad(hip.position, ankle.position,
-                                                        self.flexion_gains.flexion_at_mounting_rad)
+            flexion_rad = measured_knee_flexion_from_encoders({a.name: a.position for a in msg.actuators},
+                                                              self.flexion_gains.flexion_at_mounting_rad)
+            if flexion_rad is not None:
                 setpoint, self.flexion_state = flexion_loop_update(self.flexion_gains, self.flexion_state,
                                                                    target_rad, flexion_rad, setpoint,
                                                                    msg.control_period_s)

@@ -47,7 +47,8 @@ from knee_msgs.msg import ActuatorSetpoint, ActuatorState, KneeKinematics, Named
 from knee_msgs.srv import SetRunState
 
 from ..core.activity import ActivityError, load_activity
-from ..core.flexion_loop import TARGET_NAME, FlexionLoopConfigError, load_flexion_loop_gains, measured_knee_flexion_rad
+from ..core.flexion_loop import (TARGET_NAME, FlexionLoopConfigError, load_flexion_loop_gains,
+                                 measured_knee_flexion_from_encoders)
 from ..core.run_monitor import RunMonitor
 from .controller_node import LOCKSTEP_QOS, SETPOINT_QOS
 
@@ -102,6 +103,9 @@ class ExperimentNode(Node):
         d("bag_dir", "bags", ParameterDescriptor(description="Directory for recorded runs", read_only=True))
         d("record_topics", list(RECORD_TOPICS), ParameterDescriptor(
             description="Topics the recorder records when a goal asks to record", read_only=True))
+        d("controller_config", "", ParameterDescriptor(
+            description="Controller YAML the quadriceps controller runs (its flexion_loop section; "
+                        "empty = kks_rig/config/controllers.yaml)", read_only=True))
         d("feedback_period_s", 0.2, ParameterDescriptor(description="Wall time between feedback messages [s]",
                                                         read_only=True))
         self.specimen = self.get_parameter("specimen").value
@@ -109,10 +113,9 @@ class ExperimentNode(Node):
         self.bag_dir = Path(self.get_parameter("bag_dir").value)
         self.feedback_period_s = float(self.get_parameter("feedback_period_s").value)
         self.record_topics = tuple(self.get_parameter("record_topics").value)
-        try:
-            self.flexion_at_mounting_rad = load_flexion_loop_gains().flexion_at_mounting_rad
-        except FlexionLoopConfigError:
-            self.flexion_at_mounting_rad = 0.0
+        # the flexion the rig measures needs the mounting flexion of the controllers' file
+        self.flexion_at_mounting_rad = load_flexion_loop_gains(
+            self.get_parameter("controller_config").value or None).flexion_at_mounting_rad
 
         group = ReentrantCallbackGroup()
         self.lock = threading.Lock()
@@ -225,6 +228,9 @@ class ExperimentNode(Node):
         # Re-reference the quadriceps feedforward travel to where the rig is now: the
         # knee flexion the hip and ankle encoders measure at the current quadriceps travel.
         flexion0 = self._measured_flexion_rad(self.latest_rig)
+        if flexion0 is None:
+            return self._fail(goal_handle, "/kks/rig_state has no hip_flexion or ankle_flexion actuator: "
+                                           "the measured knee flexion needs both encoders")
         quad = next((a for a in self.latest_rig.actuators if a.name == "quadriceps"), None)
         arm = _quadriceps_moment_arm_m(profile)
         q0 = quad.position if quad is not None else 0.0
@@ -297,11 +303,10 @@ class ExperimentNode(Node):
             if recorder is not None:
                 self._stop_recorder(recorder)
 
-    def _measured_flexion_rad(self, rig: RigState) -> float:
-        """Knee flexion from the hip and ankle flexion encoders (what the rig measures), rad."""
-        position = {a.name: a.position for a in rig.actuators}
-        return measured_knee_flexion_rad(position.get("hip_flexion", 0.0), position.get("ankle_flexion", 0.0),
-                                         self.flexion_at_mounting_rad)
+    def _measured_flexion_rad(self, rig: RigState) -> float | None:
+        """Knee flexion from the hip and ankle flexion encoders (what the rig measures), rad; None without them."""
+        return measured_knee_flexion_from_encoders({a.name: a.position for a in rig.actuators},
+                                                   self.flexion_at_mounting_rad)
 
     def _result(self, success: bool, message: str, bag_path: str) -> RunActivity.Result:
         monitor = self.monitor or RunMonitor()
@@ -379,6 +384,9 @@ def main(args=None) -> None:
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
         executor.spin()
+    except FlexionLoopConfigError as exc:
+        print(f"experiment: {exc}", file=sys.stderr)
+        raise SystemExit(2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -124,7 +124,7 @@ def main(argv=None) -> int:
                                                                      if controller_args else [])], log_dir))
         processes.append(Process("optotrak", ["ros2", "run", "kks_rig", "optotrak_node", *ros_args,
                                               "-p", f"seed:={args.seed}"], log_dir))
-        experiment_args = [*ros_args, "-p", f"bag_dir:={bag.parent}"]
+        experiment_args = [*ros_args, "-p", f"bag_dir:={bag.parent}", *controller_args]
         if args.record_topics:
             experiment_args += ["-p", "record_topics:=[" + ",".join(f"'{t}'" for t in args.record_topics) + "]"]
         experiment = Process("experiment", ["ros2", "run", "kks_rig", "experiment_node", *experiment_args], log_dir)
