@@ -7,6 +7,7 @@
 # synthetic stand-ins for cadaver experiments, small enough to track in git
 # (only the camera kinematics and the rig state are recorded).
 #   scripts/make_reference_bags.sh [specimen ...]
+#   ACTIVITIES="gait" scripts/make_reference_bags.sh ps_tka   # only some activities
 # Seeds are fixed per specimen (ps_tka 101, cr_tka 102, natural 103), so the
 # specimens can be made one at a time or in parallel, each with its own
 # ROS_DOMAIN_ID, with the same result.
@@ -33,7 +34,7 @@ for specimen in "${specimens[@]}"; do
   esac
   variant="$work/${specimen}_as_tested"
   python -m knee_solver.core.specimen_variants "$specimen" "$variant" --seed "$seed" --strain-sd 0.005 --stiffness-log-sd 0.10
-  for activity in deep_knee_bend gait; do
+  for activity in ${ACTIVITIES:-deep_knee_bend gait}; do
     out="bags/reference/${specimen}_${activity}"
     rm -rf "$out" "$out.logs" "$out.recorder.log"
     if ros2 run kks_rig run_experiment --specimen "$variant" --activity "$activity" --seed "$seed" \

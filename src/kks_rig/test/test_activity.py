@@ -32,7 +32,8 @@ def test_bundled_profiles_drive_every_channel_with_the_quadriceps_in_position(dk
         assert {n: c.mode for n, c in profile.channels.items() if c.mode == "position"} == {"quadriceps": "position"}
         assert "flexion_rad" in profile.targets
     assert dkb.cycle_s == 15.0 and dkb.duration_s == pytest.approx(2 + 2 + 1 + 15 + 3)
-    assert gait.cycle_s == 1.0 and gait.cycles == 3
+    assert gait.cycle_s == 10.0 and gait.cycles == 1
+    assert gait.channels["quadriceps"].flexion_loop and gait.flexion_loop_channels == ("quadriceps",)
     text = (activities_dir() / "gait.yaml").read_text()
     assert "UNVERIFIED" in text and "ISO 14243-1" in text and "gives no numbers" in text
 
@@ -57,14 +58,16 @@ def test_deep_knee_bend_waveform_at_known_times(dkb):
 
 
 def test_gait_waveform_at_table_knots_every_cycle(gait):
+    gait = gait.with_cycles(3)
+    T = gait.cycle_s
     for cycle in range(gait.cycles):
-        t0 = gait.run_start_s + cycle * gait.cycle_s
-        assert gait.setpoint("hip_is", t0 + 0.13) == pytest.approx(-0.3 * 2600.0)       # axial peak, compressive
-        assert gait.setpoint("ankle_flexion", t0 + 0.45) == pytest.approx(0.126 * -265.0)
-        assert gait.setpoint("ankle_ie", t0 + 0.40) == pytest.approx(0.3 * 6.0)
-        assert gait.target("flexion_rad", t0 + 0.73) == pytest.approx(58.0 * DEG, abs=1e-6)
-        assert gait.setpoint("hip_is", t0 + 0.80) == pytest.approx(-0.3 * 168.0)        # swing
-    flexion = gait.target("flexion_rad", gait.run_start_s + np.linspace(0.0, 1.0, 1001))
+        t0 = gait.run_start_s + cycle * T
+        assert gait.setpoint("hip_is", t0 + 0.13 * T) == pytest.approx(-150.0 - 0.3 * 2600.0)  # axial peak, compressive
+        assert gait.setpoint("ankle_flexion", t0 + 0.45 * T) == 0.0                         # no A-P force
+        assert gait.setpoint("ankle_ie", t0 + 0.40 * T) == pytest.approx(0.3 * 6.0)
+        assert gait.target("flexion_rad", t0 + 0.73 * T) == pytest.approx(58.0 * DEG, abs=1e-6)
+        assert gait.setpoint("hip_is", t0 + 0.80 * T) == pytest.approx(-150.0 - 0.3 * 168.0)  # swing
+    flexion = gait.target("flexion_rad", gait.run_start_s + np.linspace(0.0, T, 1001))
     assert flexion.min() == pytest.approx(0.0) and flexion.max() == pytest.approx(58.0 * DEG, abs=1e-6)
 
 
@@ -102,9 +105,10 @@ def test_phase_lookup(dkb, gait, tmp_path):
     assert dkb.phase_at(-0.1).name == "pending"
     assert [dkb.phase_at(t).name for t in (0.0, 1.99, 2.0, 4.5, 5.0, 19.99, 20.0, 22.9, 23.0)] == \
         ["home", "home", "preload", "settle", "run", "run", "return", "return", "done"]
-    state = gait.phase_at(gait.run_start_s + 1.25)
-    assert (state.name, state.cycle) == ("run", 1) and state.cycle_time_s == pytest.approx(0.25)
-    assert gait.phase_at(gait.run_start_s + 2.999).cycle == 2
+    gait = gait.with_cycles(3)
+    state = gait.phase_at(gait.run_start_s + 12.5)
+    assert (state.name, state.cycle) == ("run", 1) and state.cycle_time_s == pytest.approx(2.5)
+    assert gait.phase_at(gait.run_start_s + 29.99).cycle == 2
     assert dkb.phase_at(3.0).cycle == -1 and math.isnan(dkb.phase_at(3.0).cycle_time_s)
     skipped = load_activity_csv(_csv(tmp_path), phases=PhaseDurations(home_s=1.0, preload_s=0.0))
     assert skipped.phase_at(1.0).name == "settle"       # a zero-length phase is never reported

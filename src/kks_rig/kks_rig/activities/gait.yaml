@@ -13,34 +13,39 @@
 # toe off); `scale` maps them to the KKS channels.
 #
 # Mapping to the KKS channels (our choices, not from the seed):
-# - load scale 0.3 on every load (axial peak 780 N), a cadaver-safe level;
-#   the seed gives no KKS gait loads.
-# - axial force -> hip_is, compressive, so scale -0.3 (+ is up on the channel).
-#   The knee's compressive force is larger: the quadriceps adds to it.
-# - A-P force on the tibia (+ anterior) -> ankle_flexion torque about the
-#   ankle pivot, 0.42 m below the knee (0.20 m tibial fixture offset + 0.22 m
-#   fixture length, knee_solver/config/kks_rig.yaml): scale 0.3 * 0.42 =
-#   0.126 N m per N (a + torque about +y pushes the knee end forward).
+# - pace: a 10 s cycle, ten times slower than walking, a quasi-static pace
+#   like the deep knee bend's (the seed gives no KKS gait timing). Swing
+#   flexes the knee 44 deg in 0.13 of a cycle: at 1 s that is 0.35 m/s of
+#   quadriceps travel, seven times the actuator's 0.05 m/s rate limit.
+# - flexion -> targets.flexion_rad, tracked by the quadriceps (position
+#   control) in closed loop on the flexion the hip and ankle encoders measure
+#   (flexion_loop: true, as in the deep knee bend; feedforward through the same
+#   34 mm moment arm).
+# - axial force -> hip_is, compressive: 150 N + 0.3 x ISO (peak 930 N, swing
+#   200 N). The 0.3 is a cadaver-safe level; the 150 N floor is what lets
+#   the knee flex in swing: the KKS quadriceps can only pull, so the knee
+#   flexes only under the hip load, and at 0.3 x 168 N = 50 N it did not
+#   (ps_tka stopped at 24 deg while the quadriceps went slack and pulled the
+#   patella into a 2.8 kN jam).
 # - I-E torque (+ internal) -> ankle_ie, scale 0.3 (+ about the tibial long
 #   axis is internal for a right knee; mirrored for a left knee).
-# - flexion -> targets.flexion_rad, produced by the quadriceps (position
-#   control) through the open-loop feedforward below alone: the flexion loop
-#   of the deep knee bend (flexion_loop: true) is not closed here, its 0.05 m/s
-#   travel rate limit is far below the ~0.4 m/s a 1 s swing needs.
-# - Status: no bundled specimen completes this profile yet. ps_tka (as
-#   tested) at heel strike, as the axial load rises to 780 N, flexes from 2 to
-#   23 deg in 0.15 s, then whips into hyperextension and the run faults on the
-#   ankle I-E load limit (5.5 s); stretched to a 10 s cycle with the flexion
-#   loop closed it buckles from 15 to 29 deg under the 770 N axial load and
-#   the patella flips at 1.7 kN of quadriceps load (issue 5).
+# - A-P force: not applied (ankle_flexion torque 0). Mapped onto the ankle
+#   flexion torque (0.3 x ISO x 0.42 m, the ankle pivot's distance below the
+#   knee), the stance-phase posterior force on the tibia is a hyperextending
+#   moment of up to 33 N m that only the quadriceps could resist, and it only
+#   pulls: ps_tka went from 10 deg into -30 deg of hyperextension at 35 % of
+#   the cycle. A rig that holds flexion in position control (ISO 14243-1
+#   simulators) can apply it; the table is kept below as `iso_ap_force_n`
+#   (ISO A-P force on the tibia [N], + anterior) for such use.
 # - ankle M-L load, ankle V-V torque and hip flexion torque 0.
+# Status: ps_tka completes it (0.5 to 58.8 deg, 1.4 deg RMS from the target).
 # Values SI, channel signs for a right knee.
 format: kneesim-activity/1
 name: gait
-description: ISO 14243-1-style load-control gait (approximate, unverified), loads scaled 0.3 to the KKS channels
+description: ISO 14243-1-style load-control gait (approximate, unverified) at a 10 s cycle, axial load 150 N + 0.3 x ISO, I-E torque 0.3 x ISO, no A-P force
 units: {length: m, force: N, angle: rad, time: s}
-cycle_s: 1.0
-cycles: 3
+cycle_s: 10.0
+cycles: 1
 sample_period_s: 0.01
 phases:
   home_s: 2.0
@@ -60,13 +65,10 @@ channels:
       time_fraction: [0.0, 0.03, 0.08, 0.13, 0.18, 0.25, 0.32, 0.4, 0.45, 0.5, 0.55, 0.6, 0.62, 1.0]
       values: [168.0, 400.0, 1800.0, 2600.0, 2100.0, 1300.0, 1100.0, 1600.0, 2000.0, 1600.0, 900.0, 300.0, 168.0, 168.0]
       scale: -0.3
-  ankle_flexion:           # ISO A-P force on the tibia [N], + anterior
+      offset: -150.0
+  ankle_flexion:           # A-P force not applied (see the header)
     mode: load
-    waveform:
-      type: table
-      time_fraction: [0.0, 0.05, 0.1, 0.15, 0.25, 0.35, 0.45, 0.52, 0.58, 0.62, 0.7, 0.8, 1.0]
-      values: [0.0, 110.0, 60.0, -50.0, -130.0, -200.0, -265.0, -200.0, -60.0, 0.0, 30.0, 20.0, 0.0]
-      scale: 0.126
+    waveform: {type: constant, value: 0.0}
   ankle_ie:                # ISO I-E torque [N m], + internal
     mode: load
     waveform:
@@ -76,7 +78,8 @@ channels:
       scale: 0.3
   quadriceps:
     mode: position
-    waveform: {type: flexion_feedforward, moment_arm_m: 0.045, flexion_at_zero_travel_rad: 0.0}
+    waveform: {type: flexion_feedforward, moment_arm_m: 0.034, flexion_at_zero_travel_rad: 0.0}
+    flexion_loop: true
   ankle_ml:
     mode: load
     waveform: {type: constant, value: 0.0}
@@ -86,3 +89,8 @@ channels:
   hip_flexion:
     mode: load
     waveform: {type: constant, value: 0.0}
+# ISO A-P force on the tibia [N], + anterior (approximate, unverified), for a rig
+# that can apply it; not read by kneesim (see the header).
+# iso_ap_force_n:
+#   time_fraction: [0.0, 0.05, 0.1, 0.15, 0.25, 0.35, 0.45, 0.52, 0.58, 0.62, 0.7, 0.8, 1.0]
+#   values: [0.0, 110.0, 60.0, -50.0, -130.0, -200.0, -265.0, -200.0, -60.0, 0.0, 30.0, 20.0, 0.0]

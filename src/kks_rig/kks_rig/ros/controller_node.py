@@ -11,6 +11,9 @@ Subscribes
         the outer flexion loop's output (kks_rig.core.flexion_loop) on the
         flexion the hip and ankle flexion encoders measure, with the channel's
         own schedule as the loop's feedforward.
+    /kks/setpoint_schedule (knee_msgs/ActuatorSchedule): a whole activity's
+        changes in one message (the experiment node's), each kept as if it had
+        come on /kks/setpoint.
 Publishes
     /kks/actuator_command (knee_msgs/ActuatorCommand): one command per tick, answering it.
 Calls
@@ -31,7 +34,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import ParameterDescriptor
 
-from knee_msgs.msg import ActuatorCommand, ActuatorSetpoint, ActuatorState, RigState
+from knee_msgs.msg import ActuatorCommand, ActuatorSetpoint, ActuatorState, RigState, ActuatorSchedule
 from knee_msgs.srv import RegisterController
 
 from ..core.channels import CHANNELS, ControllerConfigError, load_controller_config
@@ -45,6 +48,9 @@ LOCKSTEP_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=Dur
                           history=HistoryPolicy.KEEP_LAST, depth=100)
 SETPOINT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
                           history=HistoryPolicy.KEEP_LAST, depth=1000)
+#: Whole schedules: one message each, none may be dropped.
+SCHEDULE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                          history=HistoryPolicy.KEEP_LAST, depth=10)
 
 
 def _stamp_s(stamp) -> float:
@@ -82,6 +88,7 @@ class ControllerNode(Node):
         self.command_publisher = self.create_publisher(ActuatorCommand, "/kks/actuator_command", LOCKSTEP_QOS)
         self.create_subscription(RigState, "/kks/rig_state", self.rig_state_callback, LOCKSTEP_QOS)
         self.create_subscription(ActuatorSetpoint, "/kks/setpoint", self.setpoint_callback, SETPOINT_QOS)
+        self.create_subscription(ActuatorSchedule, "/kks/setpoint_schedule", self.schedule_callback, SCHEDULE_QOS)
         self.registration = None
         if self.get_parameter("register").value:
             self.register_client = self.create_client(RegisterController, "/kks/register_controller")
@@ -125,6 +132,10 @@ class ControllerNode(Node):
                                       f"value {msg.value}, ramp_time_s {msg.ramp_time_s}")
             return
         self.schedule.schedule(_stamp_s(msg.header.stamp), msg.value, msg.ramp_time_s)
+
+    def schedule_callback(self, msg: ActuatorSchedule) -> None:
+        for change in msg.changes:
+            self.setpoint_callback(change)
 
     def rig_state_callback(self, msg: RigState) -> None:
         if self.last_tick is not None and msg.tick < self.last_tick:

@@ -5,9 +5,10 @@ Action
     settle, run N cycles, return; feedback with phase, cycle and flexion;
     cancel holds the rig.
 Publishes
-    /kks/setpoint (knee_msgs/ActuatorSetpoint): the activity's setpoint
-        schedule of every channel, stamped with the simulation time each change
-        starts, sent before the run so every controller replays it exactly.
+    /kks/setpoint_schedule (knee_msgs/ActuatorSchedule): the activity's
+        setpoint schedule of every channel in one message, each change stamped
+        with the simulation time it starts, sent before the run so every
+        controller replays it exactly.
 Subscribes
     /kks/rig_state (knee_msgs/RigState), /knee/kinematics (knee_msgs/KneeKinematics).
 Calls
@@ -43,18 +44,19 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from knee_msgs.action import RunActivity
-from knee_msgs.msg import ActuatorSetpoint, ActuatorState, KneeKinematics, NamedValue, RigState
+from knee_msgs.msg import ActuatorSetpoint, ActuatorState, KneeKinematics, NamedValue, RigState, ActuatorSchedule
 from knee_msgs.srv import SetRunState
 
 from ..core.activity import ActivityError, load_activity
 from ..core.flexion_loop import (TARGET_NAME, FlexionLoopConfigError, load_flexion_loop_gains,
                                  measured_knee_flexion_from_encoders)
 from ..core.run_monitor import RunMonitor
-from .controller_node import LOCKSTEP_QOS, SETPOINT_QOS
+from .controller_node import LOCKSTEP_QOS, SCHEDULE_QOS
 
 STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
                        history=HistoryPolicy.KEEP_LAST, depth=50)
-RECORD_TOPICS = ("/clock", "/kks/rig_state", "/kks/actuator_command", "/kks/setpoint", "/knee/kinematics",
+RECORD_TOPICS = ("/clock", "/kks/rig_state", "/kks/actuator_command", "/kks/setpoint", "/kks/setpoint_schedule",
+                 "/knee/kinematics",
                  "/knee/body_states", "/knee/ligaments", "/knee/contact", "/knee/solver_status",
                  "/optotrak/frame", "/optotrak/kinematics")
 UNITS = {"hip_is": "N", "ankle_ml": "N", "quadriceps": "m"}
@@ -127,7 +129,7 @@ class ExperimentNode(Node):
         self.last_monitored_tick = -1
         self.last_kinematics_s = -math.inf
 
-        self.setpoint_pub = self.create_publisher(ActuatorSetpoint, "/kks/setpoint", SETPOINT_QOS)
+        self.schedule_pub = self.create_publisher(ActuatorSchedule, "/kks/setpoint_schedule", SCHEDULE_QOS)
         self.create_subscription(RigState, "/kks/rig_state", self.rig_state_callback, LOCKSTEP_QOS,
                                  callback_group=group)
         self.create_subscription(KneeKinematics, "/knee/kinematics", self.kinematics_callback, STATE_QOS,
@@ -247,13 +249,24 @@ class ExperimentNode(Node):
             schedules = profile.setpoint_schedules(t_start_s=t0)
             if profile.flexion_loop_channels:
                 schedules[TARGET_NAME] = profile.target_schedule("flexion_rad", t_start_s=t0)
+            schedule = ActuatorSchedule()
+            schedule.header.stamp = rig.header.stamp
             for channel, changes in schedules.items():
                 for change in changes:
                     msg = ActuatorSetpoint(name=channel, value=float(change.value),
                                            ramp_time_s=float(change.ramp_time_s))
                     msg.header.stamp = _time_msg(change.t_start_s)
-                    self.setpoint_pub.publish(msg)
-            if not self.setpoint_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0)):
+                    schedule.changes.append(msg)
+            # every controlled channel's controller must have matched the topic, or it misses its schedule
+            controlled = sum(a.mode in (ActuatorState.MODE_LOAD, ActuatorState.MODE_POSITION) for a in rig.actuators)
+            deadline = time.monotonic() + 10.0
+            while self.schedule_pub.get_subscription_count() < controlled and time.monotonic() < deadline:
+                time.sleep(0.01)
+            if self.schedule_pub.get_subscription_count() < controlled:
+                return self._fail(goal_handle, f"/kks/setpoint_schedule: {self.schedule_pub.get_subscription_count()} "
+                                               f"subscriber(s) after 10 s, {controlled} controlled channels need one each")
+            self.schedule_pub.publish(schedule)
+            if not self.schedule_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0)):
                 return self._fail(goal_handle, "controllers did not acknowledge the setpoint schedule within 10 s")
             with self.lock:
                 self.t_start_s = t0

@@ -79,6 +79,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help="reference bag to compare the run with ('auto': bags/reference/<specimen>_<activity>; 'none')")
     parser.add_argument("--controller-config", default="",
                         help="controller YAML for every controller (default kks_rig/config/controllers.yaml)")
+    parser.add_argument("--rig-config", default="",
+                        help="rig YAML the solver runs (default knee_solver/config/kks_rig.yaml)")
     parser.add_argument("--timeout-s", type=float, default=1800.0, help="wall-time limit of the whole run")
     return parser.parse_args(argv)
 
@@ -109,14 +111,15 @@ def main(argv=None) -> int:
     try:
         print(f"kneesim: starting the rig (logs in {log_dir}/)", flush=True)
         controller_args = ["-p", f"config_path:={args.controller_config}"] if args.controller_config else []
+        rig_args = ["-p", f"rig_config:={Path(args.rig_config).resolve()}"] if args.rig_config else []
         if args.rig == "composed":
             # solver and controllers in one process (kks_rig composed_rig): same nodes, same lockstep
             solver = Process("rig", ["ros2", "run", "kks_rig", "composed_rig", *ros_args, "-p", f"mode:={args.mode}",
-                                     *controller_args], log_dir)
+                                     *rig_args, *controller_args], log_dir)
             processes.append(solver)
         else:
             solver = Process("solver", ["ros2", "run", "knee_solver", "solver_node", *ros_args,
-                                        "-p", f"mode:={args.mode}"], log_dir)
+                                        "-p", f"mode:={args.mode}", *rig_args], log_dir)
             processes.append(solver)
             for channel in CONTROLLED:
                 processes.append(Process(f"{channel}_controller", ["ros2", "run", "kks_rig", f"{channel}_controller",
@@ -124,7 +127,7 @@ def main(argv=None) -> int:
                                                                      if controller_args else [])], log_dir))
         processes.append(Process("optotrak", ["ros2", "run", "kks_rig", "optotrak_node", *ros_args,
                                               "-p", f"seed:={args.seed}"], log_dir))
-        experiment_args = [*ros_args, "-p", f"bag_dir:={bag.parent}", *controller_args]
+        experiment_args = [*ros_args, "-p", f"bag_dir:={bag.parent}", *controller_args, *rig_args]
         if args.record_topics:
             experiment_args += ["-p", "record_topics:=[" + ",".join(f"'{t}'" for t in args.record_topics) + "]"]
         experiment = Process("experiment", ["ros2", "run", "kks_rig", "experiment_node", *experiment_args], log_dir)
