@@ -110,3 +110,35 @@ def test_ctrl_c_mid_run_stops_every_process_and_leaves_a_readable_bag(tmp_path):
     assert not _wait_gone(), "processes left behind:\n" + "\n".join(_our_rig_processes())
     reader = BagReader(bag)  # finished properly: summary present, no recovery needed
     assert reader.topics["/kks/rig_state"].message_count > 100
+
+
+def test_gait_completes_its_cycle_tracking_flexion_and_the_axial_load(tmp_path):
+    """The bundled gait (10 s cycle, 3131 scheduled setpoint changes) on ps_tka, composed rig."""
+    from kks_rig.core.activity import load_activity
+    from knee_bags.core.bagio import BagReader
+
+    bag = tmp_path / "gait"
+    proc = _start(bag, "--activity", "gait", "--rig", "composed", "--record-topics", "/knee/kinematics",
+                  "/kks/rig_state", "/kks/setpoint_schedule")
+    out, _ = proc.communicate(timeout=RUN_TIMEOUT_S)
+    assert proc.returncode == 0 and "run: complete" in out, out[-4000:]
+    assert not _wait_gone(), "processes left behind:\n" + "\n".join(_our_rig_processes())
+
+    activity = load_activity("gait")
+    reader = BagReader(bag)
+    schedules = [m for _, m in reader.decoded(["/kks/setpoint_schedule"])]
+    assert len(schedules) == 1 and len(schedules[0].changes) > 3000
+    flexion = np.array([m.tibiofemoral.flexion_rad for _, m in reader.decoded(["/knee/kinematics"])])
+    peak = activity.target("flexion_rad", activity.run_start_s + 0.73 * activity.cycle_s)
+    assert abs(flexion.max() - peak) < math.radians(3.0), math.degrees(flexion.max())
+    assert flexion.min() > math.radians(-3.0), math.degrees(flexion.min())   # no hyperextension
+    hip_n, hip_setpoint_n = [], []
+    for _, state in reader.decoded(["/kks/rig_state"]):
+        if state.run_state == RUN_RUNNING:
+            hip = next(a for a in state.actuators if a.name == "hip_is")
+            hip_n.append(hip.load)
+            hip_setpoint_n.append(hip.setpoint)
+    hip_n, hip_setpoint_n = np.array(hip_n), np.array(hip_setpoint_n)
+    # the axial load follows the schedule to its stance peak (150 N + 0.3 x 2600 N compressive)
+    assert hip_setpoint_n.min() == pytest.approx(-930.0, abs=1.0)
+    assert hip_n.min() < -880.0 and np.sqrt(np.mean((hip_n - hip_setpoint_n) ** 2)) < 25.0

@@ -1,6 +1,6 @@
 """A controller keeps every change of a long activity schedule (/kks/setpoint_schedule).
 
-A 10 s gait cycle sends about 4100 setpoint changes at goal start. Sent one by
+A 10 s gait cycle sends about 3100 setpoint changes at goal start. Sent one by
 one on /kks/setpoint (KEEP_LAST 1000) the early ones were overwritten before
 the controller took them and the run tracked a stale hip load; in one
 ActuatorSchedule message none can be lost.
