@@ -7,6 +7,9 @@ Written into ``<out_dir>/report/``:
   bounds per point; AMV: quantiles, mean-value quantiles, importance factors).
 - ``bounds.csv``: one row per case, analysis, output and point.
 - ``importance.csv``: AMV importance factors per case, output point and input.
+- ``amv_vs_sampled.csv``: for a case with both an AMV and a sampled (MC/LHS)
+  analysis, AMV's quantile against the sample quantile at each AMV level and
+  output point (``results.json`` keeps the largest difference per output).
 - ``correlations.csv``: sampled studies, cycle-averaged input-output
   correlation coefficient per case, output and input.
 - ``t_tests.csv``: when ``report.compare`` names two cases, Welch t-tests
@@ -23,7 +26,7 @@ from __future__ import annotations
 import csv
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -127,6 +130,31 @@ def write_report(study: StudyFile, results: Sequence[CaseResult], out_dir: str |
                                    f"{w.p_value[j]:.6g}", repr(float(w.mean_difference[j]))])
         doc["t_tests"] = {"between": list(compare), "rows": t_rows}
 
+    # AMV against the sampled analysis of the same case, level by level (the seed's check of AMV)
+    cmp_rows, worst = [], {}
+    for ra in results:
+        if ra.method != "amv" or ra.amv is None:
+            continue
+        for rs in results:
+            if rs.case != ra.case or rs.method not in ("mc", "lhs"):
+                continue
+            _, ys = drop_failed(rs.x, rs.y)
+            if ys.shape[0] < 3:
+                continue
+            for li, level in enumerate(ra.amv.levels):
+                sampled_q = np.quantile(ys, level, axis=0)
+                for name, sl in _layout(study, ra):
+                    for j in range(sl.start, sl.stop):
+                        diff = float(ra.amv.quantiles[li, j] - sampled_q[j])
+                        cmp_rows.append([ra.case, name, j - sl.start, f"{level:g}", rs.analysis, ys.shape[0],
+                                         ra.analysis, int(ra.amv.n_trials), repr(float(sampled_q[j])),
+                                         repr(float(ra.amv.quantiles[li, j])), repr(diff)])
+                        if np.isfinite(diff):
+                            key = f"{ra.case}/{name}"
+                            worst[key] = max(worst.get(key, 0.0), abs(diff))
+    if cmp_rows:
+        doc["amv_vs_sampled"] = {"max_abs_difference": worst}
+
     def write_csv(name, header, rows):
         if rows:
             with open(rep / name, "w", newline="") as fh:
@@ -137,6 +165,9 @@ def write_report(study: StudyFile, results: Sequence[CaseResult], out_dir: str |
     write_csv("bounds.csv", ["case", "analysis", "output", "point", "mean", "sd", "lower", "upper"], bounds_rows)
     write_csv("importance.csv", ["case", "analysis", "output", "point", "input", "importance_factor"], imp_rows)
     write_csv("correlations.csv", ["case", "analysis", "output", "input", "cycle_average_r"], corr_rows)
+    write_csv("amv_vs_sampled.csv", ["case", "output", "point", "level", "sampled_analysis", "sampled_trials",
+                                     "amv_analysis", "amv_trials", "sampled_quantile", "amv_quantile",
+                                     "difference"], cmp_rows)
     write_csv("t_tests.csv", ["analysis", "output", "point", "t", "df", "p_value", "mean_difference"], t_rows)
     if doe_rows:
         c0 = next(r for r in results if r.method == "full_factorial")
@@ -146,6 +177,33 @@ def write_report(study: StudyFile, results: Sequence[CaseResult], out_dir: str |
     if figures:
         _figures(study, results, rep)
     return path
+
+
+#: Plot units (the biomechanics literature's) for output names ending in an SI unit.
+_DISPLAY_UNITS = {"_m": (1e3, "mm"), "_rad": (180.0 / np.pi, "deg"), "_n": (1.0, "N")}
+_LOAD_LABELS = {"ie_torque": "applied I-E torque [N m]", "vv_torque": "applied V-V torque [N m]",
+                "ap_force": "applied A-P force [N]"}
+
+
+def _display_scale(name: str) -> tuple[float, str]:
+    """Factor and unit to plot an output named ``..._<si unit>`` in (1 and the suffix otherwise)."""
+    for suffix, scaled in _DISPLAY_UNITS.items():
+        if name.endswith(suffix):
+            return scaled
+    return 1.0, name.rsplit("_", 1)[-1] if "_" in name else "value"
+
+
+def _point_axis(case, n_points: int) -> tuple[np.ndarray, str]:
+    """x values and label of an output's points: the applied loads of a one-test laxity case."""
+    protocol = case.protocol if isinstance(case.protocol, Mapping) else {}
+    laxity = protocol.get("laxity") if protocol.get("type") == "laxity" else None
+    tests = laxity.get("tests") if isinstance(laxity, Mapping) else None
+    angles = laxity.get("flexion_deg", laxity.get("flexion_rad", [])) if isinstance(laxity, Mapping) else []
+    if isinstance(tests, list) and len(tests) == 1 and isinstance(tests[0], Mapping) and len(angles) == 1:
+        loads = np.asarray(tests[0].get("loads", []), dtype=float)
+        if loads.size == n_points and tests[0].get("load_kind") in _LOAD_LABELS:
+            return loads, _LOAD_LABELS[tests[0]["load_kind"]]
+    return np.arange(n_points, dtype=float), "output point"
 
 
 def _figures(study: StudyFile, results: Sequence[CaseResult], rep: Path) -> None:
@@ -162,22 +220,22 @@ def _figures(study: StudyFile, results: Sequence[CaseResult], rep: Path) -> None
         layout = _layout(study, (sampled or amvs)[0])
         fig, axes = plt.subplots(1, len(layout), figsize=(4.2 * len(layout), 3.4), squeeze=False)
         for ax, (name, sl) in zip(axes[0], layout):
+            pts, x_label = _point_axis(case, sl.stop - sl.start)
+            k, unit = _display_scale(name)
             for r in sampled:
                 _, y = drop_failed(r.x, r.y)
                 if y.shape[0] < 3:
                     continue
                 s = summarize(y)
-                pts = np.arange(sl.stop - sl.start)
-                ax.fill_between(pts, s.lower[sl], s.upper[sl], alpha=0.25, label=f"{r.analysis} 5-95 %")
-                ax.plot(pts, s.mean[sl], "-", label=f"{r.analysis} mean")
+                ax.fill_between(pts, k * s.lower[sl], k * s.upper[sl], alpha=0.25, label=f"{r.analysis} 5-95 %")
+                ax.plot(pts, k * s.mean[sl], "-", label=f"{r.analysis} mean")
             for r in amvs:
-                pts = np.arange(sl.stop - sl.start)
-                ax.plot(pts, r.amv.y_mean[sl], "k:", label=f"{r.analysis} deterministic")
+                ax.plot(pts, k * r.amv.y_mean[sl], "k:", label=f"{r.analysis} deterministic")
                 for li, p in enumerate(r.amv.levels):
-                    ax.plot(pts, r.amv.quantiles[li, sl], "o--", ms=4, label=f"{r.analysis} {100 * p:g} %")
+                    ax.plot(pts, k * r.amv.quantiles[li, sl], "o--", ms=4, label=f"{r.analysis} {100 * p:g} %")
             ax.set_title(name)
-            ax.set_xlabel("output point")
-            ax.set_ylabel(name.rsplit("_", 1)[-1] if "_" in name else "value")
+            ax.set_xlabel(x_label)
+            ax.set_ylabel(unit)
         axes[0][0].legend(fontsize=7)
         fig.suptitle(f"{study.name}: {case.name}")
         fig.tight_layout()
@@ -190,8 +248,10 @@ def _figures(study: StudyFile, results: Sequence[CaseResult], rep: Path) -> None
                 top = np.argsort(-imp.max(axis=0))[:10]
                 fig, ax = plt.subplots(figsize=(6.5, 3.4))
                 width = 0.8 / n_pts
+                loads, x_label = _point_axis(case, n_pts)
                 for j in range(n_pts):
-                    ax.bar(np.arange(top.size) + j * width, imp[j, top], width, label=f"point {j}")
+                    label = f"{loads[j]:g} {x_label.rsplit('[', 1)[-1].rstrip(']')}" if "[" in x_label else f"point {j}"
+                    ax.bar(np.arange(top.size) + j * width, imp[j, top], width, label=label)
                 ax.set_xticks(np.arange(top.size) + 0.4 - width / 2)
                 ax.set_xticklabels([study.names[k] for k in top], rotation=45, ha="right", fontsize=7)
                 ax.set_ylabel("importance factor")

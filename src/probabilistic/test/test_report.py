@@ -1,0 +1,77 @@
+"""Report figures: a laxity case's points are its applied loads, outputs plotted in mm / deg."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from probabilistic.core.report import _display_scale, _point_axis
+from probabilistic.core.studyfile import StudyCase, load_study_file
+
+
+def test_a_one_test_laxity_case_is_plotted_against_its_loads():
+    study = load_study_file("ch4_natural_laxity")
+    ap = next(c for c in study.cases if c.name == "ap_0deg")
+    loads, label = _point_axis(ap, 4)
+    np.testing.assert_array_equal(loads, [-134.0, -67.0, 67.0, 134.0])
+    assert label == "applied A-P force [N]"
+    ie = next(c for c in study.cases if c.name == "ie_90deg")
+    assert _point_axis(ie, 4)[1] == "applied I-E torque [N m]"
+
+
+def test_other_cases_fall_back_to_point_numbers():
+    two_angles = StudyCase(name="x", specimen="natural", protocol={
+        "type": "laxity", "laxity": {"flexion_deg": [0.0, 90.0],
+                                     "tests": [{"name": "ap", "load_kind": "ap_force", "loads": [1.0, 2.0]}]}})
+    assert _point_axis(two_angles, 4)[1] == "output point"
+    np.testing.assert_array_equal(_point_axis(two_angles, 4)[0], [0.0, 1.0, 2.0, 3.0])
+    analytic = StudyCase(name="y", specimen="", protocol={"type": "analytic"})
+    assert _point_axis(analytic, 3)[1] == "output point"
+
+
+def test_si_outputs_are_shown_in_the_literature_units():
+    assert _display_scale("ap_0deg_m") == (1e3, "mm")
+    assert _display_scale("ie_0deg_rad") == (180.0 / math.pi, "deg")
+    assert _display_scale("min_distance") == (1.0, "distance")
+
+
+LINEAR_STUDY = """
+name: linear_check
+trial:
+  protocol: {type: analytic, function: linear, n_points: 2}
+inputs:
+  - {name: a, distribution: normal, mean: 1.0, sd: 0.2}
+  - {name: b, distribution: normal, mean: -0.5, sd: 0.3}
+analyses:
+  - {name: mc, method: mc, n_trials: 4000, seed: 5}
+  - {name: amv, method: amv, levels: [0.05, 0.95]}
+"""
+
+
+def test_amv_is_compared_with_the_sample_quantiles_level_by_level(tmp_path):
+    """Linear response of normal inputs: AMV is exact, so it differs from the MC quantile by sampling error only."""
+    import csv
+    import json
+
+    from probabilistic.core.cli import run_file
+
+    path = tmp_path / "linear.yaml"
+    path.write_text(LINEAR_STUDY)
+    run_file(str(path), str(tmp_path / "out"), workers=0, figures=False)
+    rows = list(csv.DictReader(open(tmp_path / "out" / "report" / "amv_vs_sampled.csv")))
+    assert len(rows) == 2 * 2                      # levels x points
+    # y = (a + b / 2)(1 + t): sd 0.25 at t = 0, exact 5 % quantile 0.75 - 1.6449 * 0.25
+    sd = math.hypot(0.2, 0.15)
+    for row in rows:
+        t = float(row["point"])
+        z = 1.6448536269514722 * (1 if float(row["level"]) > 0.5 else -1)
+        exact = (0.75 + z * sd) * (1.0 + t)
+        assert float(row["amv_quantile"]) == pytest.approx(exact, rel=1e-6)
+        # 4000 samples: the sample 5 % quantile's standard error is about 0.034 sd
+        assert abs(float(row["difference"])) < 0.15 * sd * (1.0 + t)
+        assert row["sampled_trials"] == "4000" and row["amv_trials"] == str(2 + 1 + 2 * 2)
+    worst = json.loads((tmp_path / "out" / "report" / "results.json").read_text())["amv_vs_sampled"]
+    (key, value), = worst["max_abs_difference"].items()
+    assert key == "main/y" and value == pytest.approx(max(abs(float(r["difference"])) for r in rows))
