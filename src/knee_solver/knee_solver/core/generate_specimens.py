@@ -351,13 +351,18 @@ def _implant_specimen(dims: KneeDimensions, name: str) -> tuple[dict, _Build]:
                               fibres=3, spread_m=0.005, wrap=["femur_posterior_condyles"],
                               via_nodes=2))
     if design == "cr":
-        # PCL retained (A3): PCLal 5700 / 0.01, PCLpm 2400 / -0.06.
+        # PCL retained: the natural set's PCL (below), tibial attachments 8 mm more
+        # posterior than A1, on the posterior facet, stiffness 4500 / 1500 N, reference
+        # strain -0.02 / -0.09. A3's PCLal 5700 / 0.01 and PCLpm 2400 / -0.06 at A1's
+        # tibial attachments stretched the al bundle by about 45 % in 40 deg of flexion
+        # on this component: with the ALC it carried the deep knee bend's hip load
+        # (500-900 N at 26-40 deg) while the quadriceps went slack and the knee stalled.
         ligs.append(_ligament(build, "PCL_al", "PCL", "femur", _opensim(0.0045, -0.0032, -0.0076),
-                              "tibia", _opensim(-0.0123, -0.0292, 0.0015), k=5700.0,
-                              eps_r=0.01))
+                              "tibia", _opensim(-0.0203, -0.0292, 0.0015), k=4500.0,
+                              eps_r=-0.02))
         ligs.append(_ligament(build, "PCL_pm", "PCL", "femur", _opensim(0.0040, -0.0071, -0.0096),
-                              "tibia", _opensim(-0.0150, -0.0319, -0.0046), k=2400.0,
-                              eps_r=-0.06))
+                              "tibia", _opensim(-0.0230, -0.0319, -0.0046), k=1500.0,
+                              eps_r=-0.09))
     # Extensors: A3 PT 14700 / 0.02, mPFL 1000 / -0.05, lPFL 800 / 0.01.
     ligs += _extensor_ligaments(build, patella_centre, pt_k=14700.0, pt_eps=0.02,
                                 mpfl=(1000.0, -0.05), lpfl=(800.0, 0.01))

@@ -237,9 +237,9 @@ ligaments:
     point_m: [0.0045, 0.0076, -0.0109133]
   insertion:
     body: tibia
-    point_m: [-0.0123, -0.0015, -0.0303104]
-  linear_stiffness: 5700.0
-  reference_strain: 0.01
+    point_m: [-0.0203, -0.0015, -0.0303104]
+  linear_stiffness: 4500.0
+  reference_strain: -0.02
   transition_strain: 0.06
   damping_coefficient: 0.003
 - name: PCL_pm
@@ -251,9 +251,9 @@ ligaments:
     point_m: [0.004, 0.0096, -0.0109133]
   insertion:
     body: tibia
-    point_m: [-0.015, 0.0046, -0.0303104]
-  linear_stiffness: 2400.0
-  reference_strain: -0.06
+    point_m: [-0.023, 0.0046, -0.0303104]
+  linear_stiffness: 1500.0
+  reference_strain: -0.09
   transition_strain: 0.06
   damping_coefficient: 0.003
 - name: PT
