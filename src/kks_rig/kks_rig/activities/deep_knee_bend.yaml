@@ -35,9 +35,10 @@
 #   solver's patella fix (selective mass for the patella's load stiffness)
 #   every 110-120 deg target diverged near the flexion reversal, the patella
 #   chattering from tick to tick under ~3 kN of contact, then flipping.
-#   cr_tka stalls at 26-28 deg (its PCL and ALC carry the hip load) and
-#   natural as tested diverged at 94 deg before that fix (patella, 2.1 kN of
-#   quadriceps load); neither was run again since.
+#   cr_tka as tested completes it (9.7 to 111.6 deg) since its PCL was moved
+#   (knee_solver/core/generate_specimens.py); natural as tested still fails at
+#   90-96 deg: its patellofemoral contact (2.4 kN) sinks 2.2-2.5 mm, then
+#   collapses to a small deep patch as the patella tilts off.
 # - every other load channel 0 (hip flexion and ankle V-V are free on the
 #   standard KKS; load control at zero is the same).
 # Values SI (N, N m, m, rad, s), channel signs for a right knee.

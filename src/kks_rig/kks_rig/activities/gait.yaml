@@ -38,7 +38,8 @@
 #   simulators) can apply it; the table is kept below as `iso_ap_force_n`
 #   (ISO A-P force on the tibia [N], + anterior) for such use.
 # - ankle M-L load, ankle V-V torque and hip flexion torque 0.
-# Status: ps_tka completes it (0.5 to 58.8 deg, 1.4 deg RMS from the target).
+# Status: ps_tka completes it (0.5 to 58.8 deg, 1.4 deg RMS from the target), and
+# so do ps_tka, cr_tka and natural as tested (bags/reference/<specimen>_gait).
 # Values SI, channel signs for a right knee.
 format: kneesim-activity/1
 name: gait
