@@ -89,6 +89,7 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     import rclpy
     from rclpy.action import ActionClient
+    from rclpy.signals import SignalHandlerOptions
 
     from knee_msgs.action import RunActivity
 
@@ -106,7 +107,10 @@ def main(argv=None) -> int:
 
     signal.signal(signal.SIGTERM, on_signal)
     ros_args = ["--ros-args", "-p", f"specimen:={args.specimen}"]
-    rclpy.init(args=[])
+    # Ctrl-C is ours: rclpy's own SIGINT handler would shut the context down under a
+    # spin that is still running, which then fails ("failed to create timer") instead
+    # of raising KeyboardInterrupt, and the run exited 1 with the rig half stopped.
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("run_experiment")
     try:
         print(f"kneesim: starting the rig (logs in {log_dir}/)", flush=True)
