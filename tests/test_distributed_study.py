@@ -238,3 +238,20 @@ def test_a_worker_in_another_network_namespace_serves_a_study(launch, tmp_path, 
     assert_identical(ref, report_y(res["report_path"]))
     # The worker really ran on the other "host": a different network namespace from the study node's.
     assert os.readlink(f"/proc/{worker.pid}/ns/net") != os.readlink(f"/proc/{node.pid}/ns/net")
+
+
+
+def test_ctrl_c_stops_the_study_client_mid_study_with_exit_130(launch, tmp_path):
+    """SIGINT while the client waits for a running study's result: exit 130, no RCLError traceback."""
+    import signal
+
+    study = write_study(tmp_path, cost_s=0.2, n_mc=40)
+    node = launch("probabilistic", "study_node", "--ros-args", "-p", "figures:=false")
+    node.wait_for_output("study node ready")
+    worker = launch("knee_solver", "trial_worker", "--ros-args", "-p", "worker_name:=w_ctrl_c")
+    worker.wait_for_output("ready on")
+    client = start_client(launch, study, tmp_path / "out")
+    client.wait_for_output("feedback done=", timeout_s=60)
+    client.popen.send_signal(signal.SIGINT)
+    assert client.popen.wait(timeout=30) == 130, client.output()
+    assert "Traceback" not in client.output() and "RCLError" not in client.output(), client.output()

@@ -18,6 +18,7 @@ import time
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from knee_msgs.action import RunStudy
 
@@ -32,7 +33,9 @@ def main(args=None) -> None:
     ap.add_argument("--cancel-after-done", type=int, default=0)
     ap.add_argument("--action", default="/study_node/run_study")
     opts = ap.parse_args(argv)
-    rclpy.init(args=args)
+    # Ctrl-C raises KeyboardInterrupt here (exit 130): rclpy's own SIGINT handler would
+    # shut the context down under the running spin, which then fails with an RCLError
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("study_client")
     ex = SingleThreadedExecutor()
     ex.add_node(node)
