@@ -257,14 +257,18 @@ class ExperimentNode(Node):
                                            ramp_time_s=float(change.ramp_time_s))
                     msg.header.stamp = _time_msg(change.t_start_s)
                     schedule.changes.append(msg)
-            # every controlled channel's controller must have matched the topic, or it misses its schedule
+            # every controlled channel's controller must have matched the topic, or it misses its
+            # schedule; so must the recorder when it records the topic, or the bag misses it
             controlled = sum(a.mode in (ActuatorState.MODE_LOAD, ActuatorState.MODE_POSITION) for a in rig.actuators)
+            if recorder is not None and "/kks/setpoint_schedule" in self.record_topics:
+                controlled += 1
             deadline = time.monotonic() + 10.0
             while self.schedule_pub.get_subscription_count() < controlled and time.monotonic() < deadline:
                 time.sleep(0.01)
             if self.schedule_pub.get_subscription_count() < controlled:
                 return self._fail(goal_handle, f"/kks/setpoint_schedule: {self.schedule_pub.get_subscription_count()} "
-                                               f"subscriber(s) after 10 s, {controlled} controlled channels need one each")
+                                               f"subscriber(s) after 10 s, {controlled} needed (each controlled channel's "
+                                               f"controller, and the recorder when it records the topic)")
             self.schedule_pub.publish(schedule)
             if not self.schedule_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0)):
                 return self._fail(goal_handle, "controllers did not acknowledge the setpoint schedule within 10 s")
@@ -379,7 +383,8 @@ class ExperimentNode(Node):
             "run_id": bag.name, "activity": profile.name, "seed": int(goal.seed),
             "software_revision": software_revision(),
             "configs": {"specimen": str(specimen_dir / "specimen.yaml"), "rig": str(rig_file),
-                        "activity": str(activity_file), "controllers": str(default_config_path()),
+                        "activity": str(activity_file),
+                        "controllers": str(self.get_parameter("controller_config").value or default_config_path()),
                         "optotrak": str(optotrak)},
             "meshes": sorted(str(p) for p in (specimen_dir / "meshes").glob("*")),
             "extra": {"specimen_dir": str(specimen_dir), "cycles": str(profile.cycles)},
