@@ -48,9 +48,13 @@ LOCKSTEP_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=Dur
                           history=HistoryPolicy.KEEP_LAST, depth=100)
 SETPOINT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
                           history=HistoryPolicy.KEEP_LAST, depth=1000)
-#: Whole schedules: one message each, none may be dropped.
-SCHEDULE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                          history=HistoryPolicy.KEEP_LAST, depth=10)
+#: Whole schedules: one message each, none may be dropped. Transient local (the
+#: last schedule is kept for readers that match late): the experiment node starts
+#: the recorder at goal time, and a reader whose side of the match lags the
+#: writer's drops the one message sent meanwhile (a main-command bag had no
+#: /kks/setpoint_schedule message though its recorder had subscribed 3 s earlier).
+SCHEDULE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                          history=HistoryPolicy.KEEP_LAST, depth=1)
 
 
 def _stamp_s(stamp) -> float:
