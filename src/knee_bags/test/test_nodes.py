@@ -348,3 +348,35 @@ def test_stopping_the_recorder_writes_messages_delivered_but_not_yet_handed_over
         rclpy.try_shutdown()
     texts = [m.data for _, m in BagReader(bag).decoded()]
     assert texts == [f'message {k}' for k in range(5)]
+
+
+def test_a_topic_known_only_from_subscribers_is_recorded_with_its_publishers_qos(tmp_path, client):
+    """A latched message published right after the recorder subscribes reaches the bag.
+
+    The topic exists first only through a subscriber (as /kks/setpoint_schedule does
+    through the controllers). Subscribed then, before any publisher is known, the
+    recorder's reader was best effort and volatile, and it never got the one
+    message of a reliable, transient-local publisher.
+    """
+    from rclpy.qos import DurabilityPolicy
+    from std_msgs.msg import String
+
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    client.node.create_subscription(String, '/schedule', lambda _m: None, latched)
+    bag = tmp_path / 'latched'
+    proc = _start('knee_bags.ros.recorder_node', '-o', str(bag), '/schedule', '--flush-period', '0.1')
+    try:
+        time.sleep(1.5)        # the recorder has seen the topic (through the subscriber) meanwhile
+        pub = client.node.create_publisher(String, '/schedule', latched)
+        pub.publish(String(data='the whole schedule'))
+        client.wait_until(lambda: pub.get_subscription_count() >= 2, 'recorder subscription')
+        assert pub.wait_for_all_acked(Duration(seconds=TIMEOUT_S))
+        client.wait_until(lambda: (bag / 'latched_0.mcap').is_file() and any(
+            type(r).__name__ == 'Message' for r in _salvage(bag / 'latched_0.mcap')[0]), 'message in the bag')
+    finally:
+        out = _stop(proc)
+    assert proc.returncode == 0, out
+    reader = BagReader(bag)
+    assert [m.data for _, m in reader.decoded()] == ['the whole schedule']
+    assert reader.topics['/schedule'].qos[0].durability == 'transient_local'

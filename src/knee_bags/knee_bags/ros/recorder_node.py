@@ -95,10 +95,13 @@ class RecorderNode(Node):
                 msg_type = message_class(type_name)
                 offered = [bag_qos(info.qos_profile)
                            for info in self.get_publishers_info_by_topic(topic)]
-                if offered:
-                    self.writer.add_topic(topic, type_name, qos=offered)
-                else:
-                    self.writer.add_topic(topic, type_name)
+                if not offered:
+                    # Known only from its subscribers so far: wait for a publisher, whose QoS
+                    # the subscription must match. Subscribed now it would be best effort and
+                    # volatile, and miss a reliable transient-local publisher's messages (a
+                    # main-command bag lost its one /kks/setpoint_schedule message that way).
+                    continue
+                self.writer.add_topic(topic, type_name, qos=offered)
             except LookupError as exc:
                 self.get_logger().error(f'{topic}: not recorded: {exc}')
                 self._skipped.add(topic)
