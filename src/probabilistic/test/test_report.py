@@ -14,7 +14,7 @@ from probabilistic.core.studyfile import StudyCase, load_study_file
 def test_a_one_test_laxity_case_is_plotted_against_its_loads():
     study = load_study_file("ch4_natural_laxity")
     ap = next(c for c in study.cases if c.name == "ap_0deg")
-    loads, label = _point_axis(ap, 4)
+    loads, label, _ = _point_axis(ap, 4)
     np.testing.assert_array_equal(loads, [-134.0, -67.0, 67.0, 134.0])
     assert label == "applied A-P force [N]"
     ie = next(c for c in study.cases if c.name == "ie_90deg")

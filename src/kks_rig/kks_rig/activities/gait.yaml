@@ -33,13 +33,13 @@
 #   flexion torque (0.3 x ISO x 0.42 m, the ankle pivot's distance below the
 #   knee), the stance-phase posterior force on the tibia is a hyperextending
 #   moment of up to 33 N m that only the quadriceps could resist, and it only
-#   pulls: ps_tka went from 10 deg into -30 deg of hyperextension at 35 % of
+#   pulls: ps_tka went from 10 deg into -32 deg of hyperextension at 35 % of
 #   the cycle. A rig that holds flexion in position control (ISO 14243-1
 #   simulators) can apply it; the table is kept below as `iso_ap_force_n`
 #   (ISO A-P force on the tibia [N], + anterior) for such use.
 # - ankle M-L load, ankle V-V torque and hip flexion torque 0.
 # Status: ps_tka completes it (0.5 to 58.8 deg, 1.4 deg RMS from the target), and
-# so do ps_tka, cr_tka and natural as tested (bags/reference/<specimen>_gait).
+# so do ps_tka, cr_tka and natural "as tested" (bags/reference/<specimen>_gait).
 # Values SI, channel signs for a right knee.
 format: kneesim-activity/1
 name: gait

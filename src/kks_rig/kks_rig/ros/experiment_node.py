@@ -257,18 +257,16 @@ class ExperimentNode(Node):
                                            ramp_time_s=float(change.ramp_time_s))
                     msg.header.stamp = _time_msg(change.t_start_s)
                     schedule.changes.append(msg)
-            # every controlled channel's controller must have matched the topic, or it misses its
-            # schedule; so must the recorder when it records the topic, or the bag misses it
+            # every controlled channel's controller must have matched the topic before the run
+            # starts (the topic is transient local, so the recorder gets the schedule whenever
+            # it matches)
             controlled = sum(a.mode in (ActuatorState.MODE_LOAD, ActuatorState.MODE_POSITION) for a in rig.actuators)
-            if recorder is not None and "/kks/setpoint_schedule" in self.record_topics:
-                controlled += 1
             deadline = time.monotonic() + 10.0
             while self.schedule_pub.get_subscription_count() < controlled and time.monotonic() < deadline:
                 time.sleep(0.01)
             if self.schedule_pub.get_subscription_count() < controlled:
                 return self._fail(goal_handle, f"/kks/setpoint_schedule: {self.schedule_pub.get_subscription_count()} "
-                                               f"subscriber(s) after 10 s, {controlled} needed (each controlled channel's "
-                                               f"controller, and the recorder when it records the topic)")
+                                               f"subscriber(s) after 10 s, {controlled} controlled channels need one each")
             self.schedule_pub.publish(schedule)
             if not self.schedule_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0)):
                 return self._fail(goal_handle, "controllers did not acknowledge the setpoint schedule within 10 s")

@@ -181,8 +181,8 @@ def write_report(study: StudyFile, results: Sequence[CaseResult], out_dir: str |
 
 #: Plot units (the biomechanics literature's) for output names ending in an SI unit.
 _DISPLAY_UNITS = {"_m": (1e3, "mm"), "_rad": (180.0 / np.pi, "deg"), "_n": (1.0, "N")}
-_LOAD_LABELS = {"ie_torque": "applied I-E torque [N m]", "vv_torque": "applied V-V torque [N m]",
-                "ap_force": "applied A-P force [N]"}
+_LOADS = {"ie_torque": ("applied I-E torque", "N m"), "vv_torque": ("applied V-V torque", "N m"),
+          "ap_force": ("applied A-P force", "N")}
 
 
 def _display_scale(name: str) -> tuple[float, str]:
@@ -193,17 +193,19 @@ def _display_scale(name: str) -> tuple[float, str]:
     return 1.0, name.rsplit("_", 1)[-1] if "_" in name else "value"
 
 
-def _point_axis(case, n_points: int) -> tuple[np.ndarray, str]:
-    """x values and label of an output's points: the applied loads of a one-test laxity case."""
+def _point_axis(case, n_points: int) -> tuple[np.ndarray, str, str]:
+    """x values, label and unit of an output's points: the applied loads of a one-test laxity case
+    (point numbers, "output point" and "" otherwise)."""
     protocol = case.protocol if isinstance(case.protocol, Mapping) else {}
     laxity = protocol.get("laxity") if protocol.get("type") == "laxity" else None
     tests = laxity.get("tests") if isinstance(laxity, Mapping) else None
     angles = laxity.get("flexion_deg", laxity.get("flexion_rad", [])) if isinstance(laxity, Mapping) else []
     if isinstance(tests, list) and len(tests) == 1 and isinstance(tests[0], Mapping) and len(angles) == 1:
         loads = np.asarray(tests[0].get("loads", []), dtype=float)
-        if loads.size == n_points and tests[0].get("load_kind") in _LOAD_LABELS:
-            return loads, _LOAD_LABELS[tests[0]["load_kind"]]
-    return np.arange(n_points, dtype=float), "output point"
+        if loads.size == n_points and tests[0].get("load_kind") in _LOADS:
+            quantity, unit = _LOADS[tests[0]["load_kind"]]
+            return loads, f"{quantity} [{unit}]", unit
+    return np.arange(n_points, dtype=float), "output point", ""
 
 
 def _figures(study: StudyFile, results: Sequence[CaseResult], rep: Path) -> None:
@@ -220,7 +222,7 @@ def _figures(study: StudyFile, results: Sequence[CaseResult], rep: Path) -> None
         layout = _layout(study, (sampled or amvs)[0])
         fig, axes = plt.subplots(1, len(layout), figsize=(4.2 * len(layout), 3.4), squeeze=False)
         for ax, (name, sl) in zip(axes[0], layout):
-            pts, x_label = _point_axis(case, sl.stop - sl.start)
+            pts, x_label, _ = _point_axis(case, sl.stop - sl.start)
             k, unit = _display_scale(name)
             for r in sampled:
                 _, y = drop_failed(r.x, r.y)
@@ -248,9 +250,9 @@ def _figures(study: StudyFile, results: Sequence[CaseResult], rep: Path) -> None
                 top = np.argsort(-imp.max(axis=0))[:10]
                 fig, ax = plt.subplots(figsize=(6.5, 3.4))
                 width = 0.8 / n_pts
-                loads, x_label = _point_axis(case, n_pts)
+                loads, _, load_unit = _point_axis(case, n_pts)
                 for j in range(n_pts):
-                    label = f"{loads[j]:g} {x_label.rsplit('[', 1)[-1].rstrip(']')}" if "[" in x_label else f"point {j}"
+                    label = f"{loads[j]:g} {load_unit}" if load_unit else f"point {j}"
                     ax.bar(np.arange(top.size) + j * width, imp[j, top], width, label=label)
                 ax.set_xticks(np.arange(top.size) + 0.4 - width / 2)
                 ax.set_xticklabels([study.names[k] for k in top], rotation=45, ha="right", fontsize=7)
