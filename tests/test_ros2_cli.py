@@ -92,11 +92,12 @@ def test_controller_node_runs_answers_ticks_and_shows_in_the_graph(launch, graph
     assert last.command < -200.0
 
     # Each CLI call is a new DDS participant without a daemon: discovery can take a
-    # few seconds, so ask again until the graph shows up (as a user would).
+    # few seconds, so ask again until the graph shows up (as a user would). Until
+    # then `ros2 topic info` exits 1 ("Unknown topic"): that is asked again too.
     def eventually(argv, predicate, timeout_s=30.0):
         deadline = time.monotonic() + timeout_s
         while True:
-            out = cli(*argv).stdout
+            out = cli(*argv, check=False).stdout
             if predicate(out) or time.monotonic() > deadline:
                 return out
 
