@@ -8,7 +8,7 @@
 # (only the camera kinematics and the rig state are recorded).
 #   scripts/make_reference_bags.sh [specimen ...]
 #   ACTIVITIES="gait" scripts/make_reference_bags.sh ps_tka   # only some activities
-# Seeds are fixed per specimen (ps_tka 101, cr_tka 102, natural 103), so the
+# Seeds are fixed per specimen (ps_tka 101, cr_tka 102, natural 103, ps_tka_anatomic 104), so the
 # specimens can be made one at a time or in parallel, each with its own
 # ROS_DOMAIN_ID, with the same result.
 set -euo pipefail
@@ -18,7 +18,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/env.sh"
 cd "$ROOT"
 specimens=("$@")
-[[ ${#specimens[@]} -gt 0 ]] || specimens=(ps_tka cr_tka natural)
+[[ ${#specimens[@]} -gt 0 ]] || specimens=(ps_tka cr_tka natural ps_tka_anatomic)
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 mkdir -p bags/reference

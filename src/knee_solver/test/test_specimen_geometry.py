@@ -296,6 +296,31 @@ def test_ps_cam_clears_the_post_at_extension_and_engages_it_in_flexion():
     assert gaps[90.0] < 0.0 < gaps[60.0] + 1e-3
 
 
+def test_natural_patellar_cartilage_covers_the_articular_part_and_sits_on_the_bone():
+    """The natural patellar cartilage spans the stated articular width and the proximal
+    part of the height (top rim 1.8 mm below the superior pole, distal apex bare), and its
+    back lies on the patella bone: the bone's posterior surface, built on another grid, is
+    the same facet surface moved by the cartilage thickness (0.5 mm overlap)."""
+    spec = load_specimen(bundled_specimen_path("natural"))
+    _, cart = spec.surface("patellar_cartilage")
+    patella = spec.bodies["patella"]
+    lm = patella.landmarks_m
+    lo, hi = cart.bounds
+    assert hi[1] - lo[1] == pytest.approx(DIMS.patella_articular_ml_fraction * DIMS.patella_ml_m, abs=5e-4)
+    assert hi[2] - lo[2] == pytest.approx(DIMS.patella_articular_is_fraction * DIMS.patella_is_m, abs=5e-4)
+    assert lm["superior_pole"][2] - hi[2] == pytest.approx(DIMS.patella_articular_top_rim_m, abs=2e-4)
+    assert lo[2] - lm["inferior_pole"][2] > 0.2 * DIMS.patella_is_m      # the apex is bare
+    # back face of the cartilage (its normals point anteriorly, into the bone), away from the rim
+    centres = cart.triangles_center
+    inner = (cart.face_normals[:, 0] > 0.9) & (
+        ((centres[:, 1] - 0.5 * (lo[1] + hi[1])) / (0.45 * (hi[1] - lo[1]))) ** 2
+        + ((centres[:, 2] - 0.5 * (lo[2] + hi[2])) / (0.45 * (hi[2] - lo[2]))) ** 2 < 1.0)
+    assert inner.sum() > 100
+    depth = signed_distance_m(patella.mesh.vertices, patella.mesh.faces, centres[inner][::4])
+    # positive: inside the bone, by the 0.5 mm the cartilage is made thicker than its layer
+    np.testing.assert_allclose(depth, 5e-4, atol=1.5e-4)
+
+
 def test_meniscus_top_follows_femur_without_overlap():
     spec = load_specimen(bundled_specimen_path("natural"))
     _, femur = spec.surface("femoral_cartilage")

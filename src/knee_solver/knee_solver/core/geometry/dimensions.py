@@ -73,6 +73,9 @@ class KneeDimensions:
     patella_{ml,is}_m                 .045 .045    patella outline (adult 40-50 mm)
     patella_resected_thickness_m      0.014        bone left after resurfacing (12-15 mm)
     patella_natural_thickness_m       0.024        natural patella thickness (22-26 mm)
+    patella_articular_ml/is_fraction  .95 .75      natural patellar cartilage: 43 mm wide and
+                                                   34 mm high (the distal apex is bare)
+    patella_articular_top_rim_m       0.0018       its top edge below the superior pole
     patella_centre_z_m                0.012        patella centre at full extension; gives a
                                                    patellar tendon of ~45 mm (METHODS sec. 3:
                                                    ~40 mm; A1 slack 41-52 mm)
@@ -143,6 +146,9 @@ class KneeDimensions:
     patella_is_m: float = 0.045
     patella_resected_thickness_m: float = 0.014
     patella_natural_thickness_m: float = 0.024
+    patella_articular_ml_fraction: float = 0.95
+    patella_articular_is_fraction: float = 0.75
+    patella_articular_top_rim_m: float = 0.0018
     patella_centre_z_m: float = 0.012
     femur_shaft_radius_m: float = 0.0145
     epicondylar_half_width_m: float = 0.041

@@ -451,17 +451,28 @@ def patella_bone(dims: KneeDimensions, centre_y: float, centre_z: float, base_x:
 
 def natural_patella_surface(dims: KneeDimensions, dy, dz):
     """x offset (<= 0, towards the femur) of the natural patellar cartilage surface."""
-    shape = anatomic_facets_height(dims, dy, dz, ridge_y=0.002,
-                                   lateral_rad=math.radians(22.0),
-                                   medial_rad=math.radians(28.0), is_radius_m=0.045)
-    return -(shape - shape.min()) * 0.9 - 0.0005
+    kw = dict(ridge_y=0.002, lateral_rad=math.radians(22.0), medial_rad=math.radians(28.0),
+              is_radius_m=0.045)
+    shape = anatomic_facets_height(dims, dy, dz, **kw)
+    # the height is measured from its lowest point on the whole patellar outline, so the
+    # cartilage and the bone under it (different grids) agree on the surface
+    ry, rz, _ = _disc_grid(41, 0.5 * dims.patella_ml_m, 0.5 * dims.patella_is_m)
+    low = float(anatomic_facets_height(dims, ry, rz, **kw).min())
+    return -(shape - low) * 0.9 - 0.0005
 
 
 def patellar_cartilage(dims: KneeDimensions, centre_y: float, centre_z: float,
                        base_x: float, n: int = 28) -> Mesh:
-    """Natural patellar cartilage layer on the posterior patella."""
-    hy, hz = 0.5 * dims.patella_ml_m * 0.85, 0.5 * dims.patella_is_m * 0.8
+    """Natural patellar cartilage layer on the posterior patella.
+
+    It covers the articular part of the patella (``patella_articular_*``): nearly its whole
+    width and the proximal part of its height, up to ``patella_articular_top_rim_m`` below the
+    superior pole; the distal apex, where the patellar tendon arises, is left bare.
+    """
+    hy = 0.5 * dims.patella_ml_m * dims.patella_articular_ml_fraction
+    hz = 0.5 * dims.patella_is_m * dims.patella_articular_is_fraction
     dy, dz, _ = _disc_grid(n, hy, hz)
+    dz = dz + (0.5 * dims.patella_is_m - dims.patella_articular_top_rim_m - hz)
     art_x = base_x + natural_patella_surface(dims, dy, dz)
     art = np.stack([art_x, centre_y + dy, centre_z + dz], -1)
     back = np.stack([art_x + dims.cartilage_thickness_m + 0.0005, centre_y + dy,
