@@ -35,15 +35,16 @@ for specimen in "${specimens[@]}"; do
   variant="$work/${specimen}_as_tested"
   python -m knee_solver.core.specimen_variants "$specimen" "$variant" --seed "$seed" --strain-sd 0.005 --stiffness-log-sd 0.10
   for activity in ${ACTIVITIES:-deep_knee_bend gait}; do
-    out="bags/reference/${specimen}_${activity}"
-    rm -rf "$out" "$out.logs" "$out.recorder.log"
+    # recorded outside the tree and moved in when complete: the tracked bag stays in place
+    # during the run, so the bag's software revision is not marked dirty by its own removal
+    out="$work/${specimen}_${activity}"
+    final="bags/reference/${specimen}_${activity}"
     if ros2 run kks_rig run_experiment --specimen "$variant" --activity "$activity" --seed "$seed" \
         --bag "$out" --compare-with none --record-topics /optotrak/kinematics /kks/rig_state /clock; then
-      rm -rf "$out.logs" "$out.recorder.log"
+      rm -rf "$final" && mv "$out" "$final"
     else
       # a failed run is no reference: keep only its logs, under bags/ (not tracked)
       failed+=("${specimen}_${activity}")
-      rm -rf "$out" "$out.recorder.log"
       rm -rf "bags/${specimen}_${activity}.failed.logs" && mv "$out.logs" "bags/${specimen}_${activity}.failed.logs" 2>/dev/null || true
     fi
   done
