@@ -23,6 +23,7 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 mkdir -p bags/reference
 failed=()
+made=()
 for specimen in "${specimens[@]}"; do
   # one fixed seed per specimen (variant draw and camera noise), so any subset regenerates the same bags
   case "$specimen" in
@@ -35,19 +36,21 @@ for specimen in "${specimens[@]}"; do
   variant="$work/${specimen}_as_tested"
   python -m knee_solver.core.specimen_variants "$specimen" "$variant" --seed "$seed" --strain-sd 0.005 --stiffness-log-sd 0.10
   for activity in ${ACTIVITIES:-deep_knee_bend gait}; do
-    # recorded outside the tree and moved in when complete: the tracked bag stays in place
-    # during the run, so the bag's software revision is not marked dirty by its own removal
+    # recorded outside the tree and moved in after the last run: the tracked bags stay in
+    # place meanwhile, so no bag's software revision is marked dirty by the script itself
     out="$work/${specimen}_${activity}"
-    final="bags/reference/${specimen}_${activity}"
     if ros2 run kks_rig run_experiment --specimen "$variant" --activity "$activity" --seed "$seed" \
         --bag "$out" --compare-with none --record-topics /optotrak/kinematics /kks/rig_state /clock; then
-      rm -rf "$final" && mv "$out" "$final"
+      made+=("${specimen}_${activity}")
     else
       # a failed run is no reference: keep only its logs, under bags/ (not tracked)
       failed+=("${specimen}_${activity}")
       rm -rf "bags/${specimen}_${activity}.failed.logs" && mv "$out.logs" "bags/${specimen}_${activity}.failed.logs" 2>/dev/null || true
     fi
   done
+done
+for name in "${made[@]}"; do
+  rm -rf "bags/reference/$name" && mv "$work/$name" "bags/reference/$name"
 done
 du -sh bags/reference/* 2>/dev/null || true
 if [[ ${#failed[@]} -gt 0 ]]; then
