@@ -49,6 +49,7 @@ def test_bundled_protocols_load_with_the_stated_loads_and_angles():
     ({"tests": [{"load_kind": "ie_torque", "loads": ["5"]}]}, "tests[0].loads[0]"),
     ({"settle": {"max_iterations": 1.5}}, "settle.max_iterations"),
     ({"settle": {"method": "implicit"}}, "settle.method"),
+    ({"settle": {"approach_step_deg": 0.0}}, "settle.approach_step_deg"),
     ({"bogus": 1}, "bogus"),
 ])
 def test_protocol_errors_name_the_file_and_field(changes, field):
@@ -224,3 +225,30 @@ def test_newton_settle_gives_the_relaxation_reference_curve_on_ps_tka_at_30_deg(
     assert np.degrees(np.abs(fast.response - ref.response)).max() < 0.1
     assert fast.response[0] < -math.radians(10) and fast.response[3] > math.radians(5)
     assert np.any(fast.iterations < prot.settle.check_every), fast.iterations
+
+
+def test_staged_approach_keeps_the_natural_patella_on_the_femur_at_90_deg():
+    """settle.approach_step_deg: the natural knee flexed to 90 deg in 30 deg steps settles with the
+    patella on the femur for a ligament parameter (LCL reference strain +0.002, 0.1 SD: the AMV
+    step of the chapter 4 study) at which the one settle from the reference pose left it off
+    (measured: no patellofemoral contact, I-E response 1.16 deg larger at -10 N m than at the
+    nominal strain, though +0.001 and +0.004 gave the nominal curve within 0.03 deg). With the
+    staged approach the two curves agree within the settle tolerance (0.02 N m on about
+    0.25 N m/deg: 0.08 deg)."""
+    from knee_solver.core.trials import apply_overrides
+
+    nat = load_specimen(bundled_specimen_path("natural"))
+    raw = _raw(flexion_deg=[90.0], settle={"method": "newton", "approach_step_deg": 30.0},
+               tests=[{"name": "ie", "load_kind": "ie_torque", "loads": [-10, -5, 5]}])
+    prot = P.parse_protocol(raw)
+    assert prot.settle.approach_step_rad == pytest.approx(math.radians(30.0))
+    curves, pf_n = [], []
+    for delta in (0.0, 0.002):
+        spec = apply_overrides(nat, {"ligaments": {"LCL": {"reference_strain_delta": delta}}})
+        model = P.build_laxity_model(spec, prot)
+        (curve,) = P.run_laxity(model, prot)     # leaves the model in the unloaded settled state
+        assert curve.converged.all()
+        curves.append(curve.response)
+        pf_n.append(model.outputs()["contact"]["patellofemoral"].normal_force_n)
+    assert min(pf_n) > 20.0, pf_n
+    assert np.degrees(np.abs(curves[1] - curves[0])).max() < 0.1, np.degrees(curves[1] - curves[0])

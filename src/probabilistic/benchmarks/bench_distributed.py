@@ -1,7 +1,7 @@
 """Trials per second over ROS with 1, 2 and 4 trial_worker processes on this machine.
 
     python src/probabilistic/benchmarks/bench_distributed.py [--trials 80] [--cost-s 0.05]
-        [--solver-trials 4] [--workers 1 2 4]
+        [--solver-trials 4] [--workers 1 2 4] [--ch4-amv-workers 1 2]
 
 For each worker count: start the workers (``ros2 run knee_solver trial_worker``)
 on a private domain with localhost discovery, dispatch a Monte Carlo study of
@@ -10,7 +10,9 @@ overhead and scaling; ``busy`` = CPU-bound like the solver) through
 ``RosTrialDispatcher`` and report trials/s and the scaling efficiency
 ``rate(n) / (n rate(1))``. Then time the real laxity protocol (one ch. 4 load
 case trial: settle + 4 loads) with 1 and 2 workers and extrapolate the
-chapter 4 AMV study (all four load cases) and 1000 Monte Carlo trials.
+chapter 4 AMV study (all four load cases) and 1000 Monte Carlo trials from it;
+finally run the whole chapter 4 AMV study (``--ch4-amv-workers``, default 1
+and 2 workers) and report its wall time, measured.
 """
 
 from __future__ import annotations
@@ -67,6 +69,9 @@ def main() -> None:
     ap.add_argument("--cost-s", type=float, default=0.05)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4])
     ap.add_argument("--solver-trials", type=int, default=4, help="0 = skip the solver protocol")
+    ap.add_argument("--ch4-amv-workers", type=int, nargs="*", default=[1, 2],
+                    help="run the whole chapter 4 AMV study (all four load cases) with these worker counts; "
+                         "none = skip")
     opts = ap.parse_args()
     os.environ["ROS_DOMAIN_ID"] = str(random.randint(10, 101))
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -85,7 +90,7 @@ def main() -> None:
     threading.Thread(target=ex.spin, daemon=True).start()
     tmp = Path(tempfile.mkdtemp(prefix="bench_distributed_"))
 
-    def timed(study, warm, n_workers: int, tag: str) -> float:
+    def timed(study, warm, n_workers: int, tag: str, failures_allowed: bool = False):
         procs = start_workers(n_workers, tmp)
         disp = RosTrialDispatcher(node, discovery_period_s=0.2, heartbeat_timeout_s=30.0)
         try:
@@ -99,8 +104,8 @@ def main() -> None:
             t0 = time.monotonic()
             res = run_study_file(study, tmp / f"{tag}_{n_workers}", dispatcher=disp)
             wall = time.monotonic() - t0
-            assert all(r.ok.all() for r in res), [r.failures for r in res]
-            return wall
+            assert failures_allowed or all(r.ok.all() for r in res), [r.failures for r in res]
+            return (wall, res) if failures_allowed else wall
         finally:
             disp.close()
             stop(procs)
@@ -134,6 +139,23 @@ def main() -> None:
             base = base or rate
             rows.append((f"laxity {case.name} (settle + 4 loads)", n, opts.solver_trials, wall, rate,
                          rate / (n * base)))
+    if opts.ch4_amv_workers:
+        # the real thing, not an extrapolation: the bundled study's AMV analysis, every case
+        raw = yaml.safe_load(Path(load_study_file("ch4_natural_laxity").source).read_text())
+        raw["analyses"] = [a for a in raw["analyses"] if a["method"] == "amv"]
+        study = parse_study_file(raw, source="bench-ch4-amv")
+        warm_raw = yaml.safe_load(Path(load_study_file("ch4_natural_laxity").source).read_text())
+        base = None
+        for n in opts.ch4_amv_workers:
+            warm_raw["analyses"] = [{"name": "mc", "method": "mc", "n_trials": max(2, n), "seed": 70 + n}]
+            warm = parse_study_file(warm_raw, source="bench-ch4-warm")
+            # a trial the settle cannot converge is recorded failed (as in a study), not a benchmark error
+            wall, res = timed(study, warm, n, "ch4amv", failures_allowed=True)
+            k = sum(r.x.shape[0] for r in res)
+            n_failed = sum(len(r.failures) for r in res)
+            rate = k / wall
+            base = base or rate
+            rows.append((f"chapter 4 AMV study ({n_failed} failed)", n, k, wall, rate, rate / (n * base)))
     print(f"\n{'protocol':38s} {'workers':>7s} {'trials':>6s} {'wall s':>8s} {'trials/s':>9s} {'efficiency':>10s}")
     for name, n, k, wall, rate, eff in rows:
         print(f"{name:38s} {n:7d} {k:6d} {wall:8.2f} {rate:9.2f} {eff:10.2f}")

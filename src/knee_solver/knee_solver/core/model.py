@@ -1733,7 +1733,7 @@ class KneeModel:
                body_loads: Sequence[BodyLoad] = (), hold_flexion_rad: float | None = None,
                force_tol_n: float = 0.05, moment_tol_nm: float = 0.005, kinetic_energy_tol_j: float = 1e-7,
                max_iterations: int = 200_000, check_every: int = 200, viscous_rate_per_s: float = 0.0,
-               method: str = "relaxation", max_newton_iterations: int = 12,
+               method: str = "relaxation", max_newton_iterations: int = 30,
                newton_approach_force_n: float = 5.0, newton_approach_moment_nm: float = 0.5) -> SettleResult:
         """Quasi-static equilibrium by dynamic relaxation or by a static Newton solve.
 
@@ -1761,8 +1761,9 @@ class KneeModel:
             fictitious mass, is what Newton removes), then :meth:`_settle_newton`, a damped
             Newton solve of the same out-of-balance forces at rest with a finite-difference
             Jacobian; if Newton does not converge, relaxation continues from its last
-            state. Both stop on the same force and moment tolerances; at rest the kinetic
-            energy is zero.
+            state (at most ``NEWTON_FALLBACK_ITERATIONS`` increments), and if that does not
+            converge either, the settle starts again with relaxation alone. Both stop on the
+            same force and moment tolerances; at rest the kinetic energy is zero.
         max_newton_iterations : int, Newton iterations before the fallback
         newton_approach_force_n, newton_approach_moment_nm : float, N, N m, residual below
             which ``'newton'`` starts Newton (at the start, or after relaxation chunks)
@@ -1841,7 +1842,25 @@ class KneeModel:
                                             nres.iterations + extra, nres.message, float(tf.flexion_rad[0]))
                     self.notes.append(f"settle: {nres.message}; relaxation from its last state")
                     extra += nres.iterations
-                res = relax(prm, n_max=max(max_iterations - extra, check_every))
+                    self._zero_velocities()
+                    self.clock[1] = 0.0
+                    self.clock[2] = 0.0
+                res = relax(prm, n_max=max(min(max_iterations - extra, self.NEWTON_FALLBACK_ITERATIONS),
+                                            check_every))
+                if not res.converged:
+                    # Newton's last iterate (or the approach) can be a state relaxation is slow to leave:
+                    # start again from the settle's start state with relaxation alone, the reference
+                    # method, so 'newton' fails only where 'relaxation' would
+                    extra += res.iterations
+                    for a, b in zip(self._state_arrays(), saved):
+                        a[...] = b
+                    self._cref[:] = np.nan      # the active set was selected at later states
+                    self._zero_velocities()
+                    self.clock[1] = 0.0
+                    self.clock[2] = 0.0
+                    self.notes.append("settle: relaxation after Newton did not converge; relaxation "
+                                      "from the start")
+                    res = relax(prm)
                 res = dataclasses.replace(res, iterations=res.iterations + extra)
             else:
                 res = relax(prm)
@@ -1864,6 +1883,9 @@ class KneeModel:
         return SettleResult(res.converged, res.residual_force_n, res.residual_moment_nm, res.kinetic_energy_j,
                             res.iterations, res.message, float(tf.flexion_rad[0]))
 
+    #: increments of relaxation from a failed Newton solve's last state before the settle starts again
+    #: from its start with relaxation alone
+    NEWTON_FALLBACK_ITERATIONS = 10_000
     #: Newton step limits: largest change of a translational (m) and a rotational (rad) coordinate
     NEWTON_MAX_STEP_M = 2e-3
     NEWTON_MAX_STEP_RAD = 0.05

@@ -96,7 +96,11 @@ LOAD_KINDS = {
 _TOP_KEYS = {"format", "name", "description", "flexion_deg", "flexion_rad", "compression_n", "gravity",
              "modes", "settle", "tests"}
 _TEST_KEYS = {"name", "load_kind", "loads", "flexion_deg", "flexion_rad"}
-_SETTLE_KEYS = {"force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j", "max_iterations", "check_every", "method"}
+_SETTLE_KEYS = {"force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j", "max_iterations", "check_every", "method",
+                "approach_step_deg"}
+#: tolerances of the intermediate settles of a staged approach (``settle.approach_step_deg``), N and N m
+APPROACH_FORCE_TOL_N = 5.0
+APPROACH_MOMENT_TOL_NM = 0.5
 #: settle methods of a protocol (``KneeModel.settle(method=...)``)
 SETTLE_METHODS = ("relaxation", "newton")
 
@@ -138,6 +142,14 @@ class SettleSettings:
     two settle external-torque steps into equilibria up to 1.2 deg apart; it was 1.75x faster
     per angle (``bench_calibration.py --laxity-only`` prints both), so it is opt-in.
     ``kinetic_energy_tol_j`` applies to relaxation only (a Newton equilibrium is at rest).
+
+    ``approach_step_rad`` (file: ``approach_step_deg``): flex the knee to each test angle from
+    the reference pose in steps of at most this size, each settled loosely (``APPROACH_*``, by
+    relaxation), as an operator flexes the knee on the rig, instead of one settle from the
+    reference pose; None (default) for the one settle. On the natural knee at 90 deg the one
+    settle left the patella off the femur (no patellofemoral contact, 15 deg of spin) for some
+    ligament parameters, a second equilibrium that made the I-E curve jump by 1.2 deg between
+    neighbouring inputs; 30 deg steps keep it on the femur.
     """
 
     force_tol_n: float = 0.2
@@ -146,6 +158,16 @@ class SettleSettings:
     max_iterations: int = 40_000
     check_every: int = 200
     method: str = "relaxation"
+    approach_step_rad: float | None = None
+
+
+def _settle_dict(settle: SettleSettings) -> dict:
+    """The file form of settle settings (the approach step in degrees, left out when unset)."""
+    out = dataclasses.asdict(settle)
+    step = out.pop("approach_step_rad")
+    if step is not None:
+        out["approach_step_deg"] = math.degrees(step)
+    return out
 
 
 @dataclass(frozen=True)
@@ -183,7 +205,7 @@ class LaxityProtocol:
             "format": FORMAT, "name": self.name, "description": self.description,
             "flexion_rad": list(self.flexion_rad), "compression_n": self.compression_n,
             "gravity": self.gravity, "modes": dict(self.modes),
-            "settle": dataclasses.asdict(self.settle),
+            "settle": _settle_dict(self.settle),
             "tests": [{"name": t.name, "load_kind": t.load_kind, "loads": t.loads.tolist(),
                        **({} if t.flexion_rad is None else {"flexion_rad": list(t.flexion_rad)})}
                       for t in self.tests],
@@ -323,6 +345,9 @@ def parse_protocol(raw: Any, *, source: str = "<protocol>") -> LaxityProtocol:
         if st_raw["method"] not in SETTLE_METHODS:
             _fail(source, "settle.method", f"{st_raw['method']!r} not one of {list(SETTLE_METHODS)}")
         st["method"] = st_raw["method"]
+    if "approach_step_deg" in st_raw:
+        st["approach_step_rad"] = math.radians(_num(source, "settle.approach_step_deg", st_raw["approach_step_deg"],
+                                                    positive=True))
     for key in ("max_iterations", "check_every"):
         if key in st_raw:
             v = _num(source, f"settle.{key}", st_raw[key], positive=True)
@@ -517,6 +542,13 @@ def run_laxity(model, protocol: LaxityProtocol, *,
     for angle in angles:
         tests = [t for t in protocol.tests if any(abs(a - angle) < 1e-12 for a in protocol.angles(t))]
         model.reset()
+        if st.approach_step_rad is not None:
+            start = float(model.tibiofemoral().flexion_rad[0])
+            n_steps = int(math.ceil(abs(angle - start) / st.approach_step_rad - 1e-9))
+            for k in range(1, n_steps):
+                model.settle(modes=modes, loads={"hip_is": hip}, hold_flexion_rad=start + (angle - start) * k / n_steps,
+                             **dict(kw, force_tol_n=APPROACH_FORCE_TOL_N, moment_tol_nm=APPROACH_MOMENT_TOL_NM,
+                                    kinetic_energy_tol_j=math.inf, method="relaxation"))
         base = model.settle(modes=modes, loads={"hip_is": hip}, hold_flexion_rad=angle, **kw)
         snap = _Snapshot(model)
         for test in tests:

@@ -18,6 +18,7 @@ cases:
       name: ap_0deg
       flexion_deg: [0.0]
       compression_n: 50.0
+      settle: {method: newton, approach_step_deg: 30.0}
       tests:
       - {name: ap, load_kind: ap_force, loads: [-134.0, -67.0, 67.0, 134.0]}
   outputs:
@@ -30,6 +31,7 @@ cases:
       name: ap_90deg
       flexion_deg: [90.0]
       compression_n: 50.0
+      settle: {method: newton, approach_step_deg: 30.0}
       tests:
       - {name: ap, load_kind: ap_force, loads: [-134.0, -67.0, 67.0, 134.0]}
   outputs:
@@ -42,6 +44,7 @@ cases:
       name: ie_0deg
       flexion_deg: [0.0]
       compression_n: 50.0
+      settle: {method: newton, approach_step_deg: 30.0}
       tests:
       - {name: ie, load_kind: ie_torque, loads: [-10.0, -5.0, 5.0, 10.0]}
   outputs:
@@ -54,6 +57,7 @@ cases:
       name: ie_90deg
       flexion_deg: [90.0]
       compression_n: 50.0
+      settle: {method: newton, approach_step_deg: 30.0}
       tests:
       - {name: ie, load_kind: ie_torque, loads: [-10.0, -5.0, 5.0, 10.0]}
   outputs:
