@@ -9,10 +9,10 @@ the analytic protocol (fixed per-trial cost, ``sleep`` = the machinery's
 overhead and scaling; ``busy`` = CPU-bound like the solver) through
 ``RosTrialDispatcher`` and report trials/s and the scaling efficiency
 ``rate(n) / (n rate(1))``. Then time the real laxity protocol (one ch. 4 load
-case trial: settle + 4 loads) with 1 and 2 workers and extrapolate the
-chapter 4 AMV study (all four load cases) and 1000 Monte Carlo trials from it;
-finally run the whole chapter 4 AMV study (``--ch4-amv-workers``, default 1
-and 2 workers) and report its wall time, measured.
+case trial: settle + 4 loads) with 1 and 2 workers; finally run the whole
+chapter 4 AMV study (``--ch4-amv-workers``, default 1 and 2 workers: all four
+load cases, side by side) and report its wall time, measured, and 1000 Monte
+Carlo trials extrapolated at that rate.
 """
 
 from __future__ import annotations
@@ -159,15 +159,19 @@ def main() -> None:
     print(f"\n{'protocol':38s} {'workers':>7s} {'trials':>6s} {'wall s':>8s} {'trials/s':>9s} {'efficiency':>10s}")
     for name, n, k, wall, rate, eff in rows:
         print(f"{name:38s} {n:7d} {k:6d} {wall:8.2f} {rate:9.2f} {eff:10.2f}")
+    amv_rows = [r for r in rows if r[0].startswith("chapter 4 AMV")]
+    if amv_rows:
+        for name, n, k, wall, rate, eff in amv_rows:
+            print(f"\nchapter 4 AMV study, all four load cases ({k} trials), {n} worker(s): {wall:.1f} s measured; "
+                  f"1000 Monte Carlo trials of the same cases at that rate: {1000 / rate:.0f} s (extrapolated)")
     solver = [r for r in rows if r[0].startswith("laxity")]
-    if solver:
+    if solver and not amv_rows:
         best = max(r[4] for r in solver)
         n_in = 36
         amv = 4 * (n_in + 1 + 4 * 2)
         print(f"\nchapter 4 AMV (4 load cases x ({n_in} + 1 + 4 points x 2 levels) = {amv} trials): "
-              f"{amv / best:.0f} s at the best measured rate ({best:.3f} trials/s); "
-              f"1000 Monte Carlo trials: {1000 / best:.0f} s (extrapolated, per-trial cost {1 / best:.2f} s "
-              f"per worker-parallel slot)")
+              f"{amv / best:.0f} s at the rate of the {solver[0][0].split()[1]} case, the cheapest "
+              f"({best:.3f} trials/s; extrapolated)")
     ex.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()

@@ -45,7 +45,9 @@ import hashlib
 import itertools
 import json
 import os
+import threading
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -389,7 +391,7 @@ def run_study_file(study: StudyFile, out_dir: str | os.PathLike, *, dispatcher: 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     store_path = out / "trials.jsonl"
-    store = ResultStore(store_path)
+    ResultStore(store_path)  # opening it drops a torn last line before any case reads the store
     total = [estimate_trials(study)]
     done_before = [0]
     failed = [0]
@@ -408,16 +410,23 @@ def run_study_file(study: StudyFile, out_dir: str | os.PathLike, *, dispatcher: 
                 progress(done_before[0], max(total[0], done_before[0]), failed[0])
         return cb
 
-    results: list[CaseResult] = []
-    for case in study.cases:
+    lock = threading.Lock()
+
+    def run_case(case: StudyCase) -> list[CaseResult]:
         model = case_model(study, case)
+        out_case = []
         for a in study.analyses:
-            cb = make_progress()
+            with lock:
+                cb = make_progress()
+
+            def locked_cb(done: int, n: int, cb=cb) -> None:
+                with lock:
+                    cb(done, n)
             if a["method"] == "full_factorial":
                 x = factorial_design(study.factor_levels)
-                batch = run_trials(model, x, names=study.names, revision=model.revision, store=store,
+                batch = run_trials(model, x, names=study.names, revision=model.revision, store=ResultStore(store_path),
                                    dispatcher=dispatcher, max_in_flight=max_in_flight, retries=retries,
-                                   progress=cb, should_stop=should_stop)
+                                   progress=locked_cb, should_stop=should_stop)
                 r = CaseResult(case.name, a["name"], a["method"], x, batch.y, batch.ok, batch.failures,
                                batch.n_dispatched, model.revision)
             else:
@@ -425,10 +434,23 @@ def run_study_file(study: StudyFile, out_dir: str | os.PathLike, *, dispatcher: 
                 spec["inputs"] = [dict(e) for e in study.input_specs]
                 res = run_study(parse_study(spec, source=f"{study.source}: {a['name']}"), model,
                                 revision=model.revision, store_path=store_path, dispatcher=dispatcher,
-                                max_in_flight=max_in_flight, retries=retries, progress=cb, should_stop=should_stop)
+                                max_in_flight=max_in_flight, retries=retries, progress=locked_cb,
+                                should_stop=should_stop)
                 r = CaseResult(case.name, a["name"], a["method"], res.x, res.y, res.ok, res.failures,
                                res.n_dispatched, model.revision, u=res.u, amv=res.amv)
-            failed[0] += len(r.failures)
-            results.append(r)
-            store = ResultStore(store_path)  # pick up records appended by run_study
+            with lock:
+                failed[0] += len(r.failures)
+            out_case.append(r)
+        return out_case
+
+    # With a dispatcher the cases run side by side, so the workers stay busy across the batch
+    # boundaries of each case (AMV: its gradient batch, then its most-probable-point batch); each
+    # case keeps its own analyses in order. Results are keyed by inputs, so the order trials
+    # finish in does not change them.
+    if dispatcher is not None and len(study.cases) > 1:
+        with ThreadPoolExecutor(max_workers=len(study.cases), thread_name_prefix="study-case") as pool:
+            per_case = [f.result() for f in [pool.submit(run_case, c) for c in study.cases]]
+    else:
+        per_case = [run_case(c) for c in study.cases]
+    results: list[CaseResult] = [r for rs in per_case for r in rs]
     return results
