@@ -18,6 +18,7 @@ Carlo trials extrapolated at that rate.
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 import random
 import signal
@@ -122,10 +123,11 @@ def main() -> None:
             rate = opts.trials / wall
             base = base or rate
             rows.append((f"analytic {mode} {opts.cost_s * 1e3:.0f} ms", n, opts.trials, wall, rate, rate / (n * base)))
+    ch4 = load_study_file("ch4_natural_laxity")
+    ch4_raw = yaml.safe_load(Path(ch4.source).read_text())
     if opts.solver_trials:
-        ch4 = load_study_file("ch4_natural_laxity")
         case = ch4.cases[0]
-        raw = yaml.safe_load(Path(ch4.source).read_text())
+        raw = copy.deepcopy(ch4_raw)
         raw["cases"] = [c for c in raw["cases"] if c["name"] == case.name]
         raw["analyses"] = [{"name": "mc", "method": "mc", "n_trials": opts.solver_trials, "seed": 9}]
         base = None
@@ -141,10 +143,10 @@ def main() -> None:
                          rate / (n * base)))
     if opts.ch4_amv_workers:
         # the real thing, not an extrapolation: the bundled study's AMV analysis, every case
-        raw = yaml.safe_load(Path(load_study_file("ch4_natural_laxity").source).read_text())
+        raw = copy.deepcopy(ch4_raw)
         raw["analyses"] = [a for a in raw["analyses"] if a["method"] == "amv"]
         study = parse_study_file(raw, source="bench-ch4-amv")
-        warm_raw = yaml.safe_load(Path(load_study_file("ch4_natural_laxity").source).read_text())
+        warm_raw = copy.deepcopy(ch4_raw)
         base = None
         for n in opts.ch4_amv_workers:
             warm_raw["analyses"] = [{"name": "mc", "method": "mc", "n_trials": max(2, n), "seed": 70 + n}]

@@ -396,37 +396,33 @@ def run_study_file(study: StudyFile, out_dir: str | os.PathLike, *, dispatcher: 
     done_before = [0]
     failed = [0]
 
+    lock = threading.Lock()  # the counters are shared by the cases' threads
+
     def make_progress():
         last = [0, -1]  # done and total of the current run_trials batch (AMV runs several)
 
         def cb(done: int, n: int) -> None:
-            if last[0] == last[1] or n != last[1]:  # previous batch complete: a new one starts
-                last[0] = 0
-            last[1] = n
-            delta = done - last[0]
-            last[0] = done
-            done_before[0] += delta
-            if progress is not None:
-                progress(done_before[0], max(total[0], done_before[0]), failed[0])
+            with lock:
+                if last[0] == last[1] or n != last[1]:  # previous batch complete: a new one starts
+                    last[0] = 0
+                last[1] = n
+                delta = done - last[0]
+                last[0] = done
+                done_before[0] += delta
+                if progress is not None:
+                    progress(done_before[0], max(total[0], done_before[0]), failed[0])
         return cb
-
-    lock = threading.Lock()
 
     def run_case(case: StudyCase) -> list[CaseResult]:
         model = case_model(study, case)
         out_case = []
         for a in study.analyses:
-            with lock:
-                cb = make_progress()
-
-            def locked_cb(done: int, n: int, cb=cb) -> None:
-                with lock:
-                    cb(done, n)
+            cb = make_progress()
             if a["method"] == "full_factorial":
                 x = factorial_design(study.factor_levels)
                 batch = run_trials(model, x, names=study.names, revision=model.revision, store=ResultStore(store_path),
                                    dispatcher=dispatcher, max_in_flight=max_in_flight, retries=retries,
-                                   progress=locked_cb, should_stop=should_stop)
+                                   progress=cb, should_stop=should_stop)
                 r = CaseResult(case.name, a["name"], a["method"], x, batch.y, batch.ok, batch.failures,
                                batch.n_dispatched, model.revision)
             else:
@@ -434,7 +430,7 @@ def run_study_file(study: StudyFile, out_dir: str | os.PathLike, *, dispatcher: 
                 spec["inputs"] = [dict(e) for e in study.input_specs]
                 res = run_study(parse_study(spec, source=f"{study.source}: {a['name']}"), model,
                                 revision=model.revision, store_path=store_path, dispatcher=dispatcher,
-                                max_in_flight=max_in_flight, retries=retries, progress=locked_cb,
+                                max_in_flight=max_in_flight, retries=retries, progress=cb,
                                 should_stop=should_stop)
                 r = CaseResult(case.name, a["name"], a["method"], res.x, res.y, res.ok, res.failures,
                                res.n_dispatched, model.revision, u=res.u, amv=res.amv)
