@@ -244,6 +244,36 @@ def test_player_timing_rate_offset_remap_clock(tmp_path, client):
     assert 5_300_000_000 <= clocks[0] <= 5_400_000_000 and clocks[-1] == 5_900_000_000
 
 
+def test_played_bag_re_recorded_has_the_same_content(tmp_path, client):
+    """Round trip through the graph: a bag played by the player (with its /clock) and recorded
+    again by the recorder (sim time) holds the same messages, byte for byte and in order, at
+    their original times to within one clock period of the player (10 ms) plus delivery."""
+    original = tmp_path / 'original'
+    _play_bag(original)
+    again = tmp_path / 'again'
+    rec = _start('knee_bags.ros.recorder_node', '-o', str(again), '--use-sim-time',
+                 '/chatter', '/other', '--flush-period', '0.1')
+    try:
+        # the recorder subscribes once it sees the player's publishers; the player waits for
+        # that match before its first message
+        play = _start('knee_bags.ros.player_node', str(original), '--clock', '100',
+                      '--wait-for-subscribers', str(TIMEOUT_S))
+        out = play.communicate(timeout=TIMEOUT_S * 2)[0]
+        assert play.returncode == 0, out
+        client.wait_until(lambda: (again / 'again_0.mcap').is_file() and sum(
+            type(r).__name__ == 'Message' for r in _salvage(again / 'again_0.mcap')[0]) >= 20,
+            're-recorded messages')
+    finally:
+        out = _stop(rec)
+    assert rec.returncode == 0, out
+    for topic in ('/chatter', '/other'):
+        first = list(BagReader(original).messages([topic]))
+        second = list(BagReader(again).messages([topic]))
+        assert [m.data for m in second] == [m.data for m in first], topic
+        late_ns = [b.log_time_ns - a.log_time_ns for a, b in zip(first, second)]
+        assert all(-10_000_000 <= d <= 60_000_000 for d in late_ns), (topic, late_ns)
+
+
 def test_player_loops_until_stopped(tmp_path, client):
     from std_msgs.msg import String
 
