@@ -206,7 +206,8 @@ def _with_interpolation(model, interpolation):
 
     fields = {f.name: getattr(model, f.name) for f in dataclasses.fields(model) if f.init}
     fields["interpolation"] = interpolation
-    fields["grid_screen_m"] = model.grid_spacing_m * (contact._SCREEN_SPACINGS if interpolation == "cubic" else 0.0)
+    fields["grid_screen_m"] = np.array([contact._grid_screen_m(g) if interpolation == "cubic" else 0.0
+                                        for g in model.grids])
     return contact.ContactModel(**fields)
 
 

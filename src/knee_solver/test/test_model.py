@@ -104,3 +104,26 @@ def test_frozen_wrap_error_is_second_order_in_the_motion():
     assert errors[0] > 0.0
     assert errors[1] / errors[0] < 0.3    # at least second order (here ~1/8: third)
     assert errors[0] < 1e-5   # m, at 0.02 rad of relative rotation
+
+
+def test_newton_direction_leaves_an_unloaded_coordinate_and_solves_the_rest():
+    """A free coordinate with a zero Jacobian row and column (a slack quadriceps carriage) gets no
+    step, and the others the exact solution of their system. Solved whole, the same Jacobian with
+    finite-difference roundoff in that row (1e-13 of the largest entry) gives a step of order
+    1e3 on it, the meaningless step the Newton settle used to take."""
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(4, 4)) + 4.0 * np.eye(4)
+    r = rng.normal(size=4)
+    J = np.zeros((5, 5))
+    J[np.ix_([0, 1, 3, 4], [0, 1, 3, 4])] = A
+    rr = np.insert(r, 2, 0.0)
+    dx = km._newton_direction(J, rr)
+    assert dx[2] == 0.0
+    np.testing.assert_allclose(dx[[0, 1, 3, 4]], np.linalg.solve(A, -r), rtol=1e-12)
+    Jn = J.copy()
+    Jn[2, 2] = 1e-13 * np.abs(A).max()
+    Jn[2, 0] = 1e-13
+    rn = rr.copy()
+    rn[2] = 1e-9
+    assert abs(np.linalg.solve(Jn, -rn)[2]) > 1e2
+    assert km._newton_direction(Jn, rn)[2] == 0.0

@@ -225,6 +225,35 @@ def test_cubic_interpolant_is_continuous_with_continuous_gradient(sphere25_grid)
         assert np.max(np.abs(grad[1] - grad[0])) < 1e-6
 
 
+def test_screen_is_the_floor_on_a_smooth_sphere(sphere25_grid):
+    """A 25 mm sphere at 0.5 mm spacing: the trilinear excess over the tricubic value is ~4 um
+    (3 h^2 / 8 R), below the 0.04-spacing floor, so the screen is the floor."""
+    assert sphere25_grid.screen_m == pytest.approx(sdf.SCREEN_FLOOR_SPACINGS * sphere25_grid.spacing_m, rel=1e-12)
+
+
+def test_screen_covers_the_tricubic_field_at_a_components_sharp_rims():
+    """ps_tka's femoral component (box corners, condylar rims): at 300 000 random points in cells
+    next to its surface (not the sub-points the screen was measured at), every point with a
+    negative tricubic value has a trilinear value at or below the grid's screen, so a kernel
+    skipping the points above it skips none in contact. The old fixed screen of 0.04 spacings
+    fails this (the largest such trilinear value is asserted above it)."""
+    from knee_solver.core import contact
+    from knee_solver.core.specimen import bundled_specimen_path, load_specimen
+
+    (grid,) = contact.build_contact_model(load_specimen(bundled_specimen_path("ps_tka"))).grids
+    h = grid.spacing_m
+    near = np.argwhere(np.abs(grid.values_m[:-1, :-1, :-1]) < h)
+    rng = np.random.default_rng(5)
+    cells = near[rng.integers(0, len(near), 300_000)]
+    points = grid.origin_m + h * (cells + rng.uniform(0.0, 1.0, (len(cells), 3)))
+    cubic, _ = sdf.sdf_evaluate(grid, points, order="cubic")
+    linear, _ = sdf.sdf_evaluate(grid, points, order="linear")
+    inside = cubic < 0.0
+    worst = float(linear[inside].max())
+    assert worst <= grid.screen_m, (worst, grid.screen_m)
+    assert worst > sdf.SCREEN_FLOOR_SPACINGS * h, worst
+
+
 def test_cache_round_trip_and_key(tmp_path):
     mesh = trimesh.creation.icosphere(subdivisions=2, radius=0.01)
     cold = sdf.build_sdf_grid(mesh, spacing_m=1e-3, band_m=3e-3, cache_dir=tmp_path)
@@ -233,6 +262,7 @@ def test_cache_round_trip_and_key(tmp_path):
     assert warm.from_cache
     np.testing.assert_array_equal(warm.values_m, cold.values_m)
     np.testing.assert_array_equal(warm.origin_m, cold.origin_m)
+    assert warm.screen_m == cold.screen_m > 0.0
     assert warm.values_m.flags.c_contiguous and warm.values_m.dtype == np.float64
     other = sdf.build_sdf_grid(mesh, spacing_m=1e-3, band_m=4e-3, cache_dir=tmp_path)
     assert not other.from_cache

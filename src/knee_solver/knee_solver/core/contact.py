@@ -49,10 +49,12 @@ skipped when the trilinear ``phi`` at its centre exceeds
 ``sqrt(3) * radius + screen``; this is exact because the trilinear
 interpolant of a 1-Lipschitz field has every partial derivative bounded by 1.
 Samples with trilinear ``phi > screen`` are skipped before the tricubic
-evaluation; ``screen`` (0.04 grid spacings) is above the trilinear bias of
-any convex master region with curvature radius over ~9 spacings (4.7 mm at
-the default 0.5 mm), so only sharper convex edges could lose a few microns of
-contact at their margin.
+evaluation. ``screen`` is the grid's own :attr:`sdf.SignedDistanceGrid.screen_m`:
+the trilinear-over-tricubic excess measured at the grid's sharpest convex
+features (box corners, condylar rims), with a safety factor. A fixed screen
+small enough for smooth regions (0.04 spacings) skipped samples that were in
+contact at such edges, and the force jumped by newtons when one crossed it;
+quasi-static settles then had no equilibrium to find.
 
 Data form
 ---------
@@ -116,11 +118,6 @@ STAT_N_CONTACT = 10  # number of samples in contact
 N_STATS = 11
 
 _SQRT3 = math.sqrt(3.0)
-# Trilinear pre-screen margin for the tricubic path, in grid spacings. The
-# trilinear interpolant exceeds the field by at most ~3 h^2 kappa / 8 on a
-# convex surface of curvature kappa, so 0.04 h covers curvature radii down to
-# ~9 h (4.7 mm at h = 0.5 mm); concave surfaces are biased the safe way.
-_SCREEN_SPACINGS = 0.04
 
 
 def foundation_modulus_pa(elastic_modulus_pa: float, poissons_ratio: float) -> float:
@@ -735,7 +732,7 @@ def build_contact_model_from_meshes(
         grid_origin_m=f64([g.origin_m for g in grids], (-1, 3)),
         grid_spacing_m=f64([g.spacing_m for g in grids]),
         grid_band_m=f64([g.band_m for g in grids]),
-        grid_screen_m=f64([_SCREEN_SPACINGS * g.spacing_m if interpolation == "cubic" else 0.0 for g in grids]),
+        grid_screen_m=f64([_grid_screen_m(g) if interpolation == "cubic" else 0.0 for g in grids]),
         interpolation=interpolation,
         friction_velocity_scale_m_per_s=float(friction_velocity_scale_m_per_s),
         nonlinear_cap_ratio=float(nonlinear_cap_ratio),
@@ -743,6 +740,13 @@ def build_contact_model_from_meshes(
         grids=tuple(grids),
         master_meshes=tuple(master_meshes),
     )
+
+
+def _grid_screen_m(grid: sdf.SignedDistanceGrid) -> float:
+    """The tricubic kernel's trilinear pre-screen for ``grid`` (measured now if the grid lacks it)."""
+    if math.isfinite(grid.screen_m):
+        return float(grid.screen_m)
+    return sdf.cubic_screen_m(grid.values_m, grid.spacing_m)
 
 
 def build_contact_model(

@@ -138,13 +138,12 @@ def _pair_moved(cargs, cref, R, p, margin_m, k):
     rotation over the radius. (Bounding ``dA x`` by ``||dA||_F (|c| + r)``
     instead charges the rotation over the distance to the slave origin --
     the tibia's is ~0.4 m from the joint.) The trilinear field is
-    sqrt(3)-Lipschitz, so a sample left out (trilinear phi > margin at
-    selection) stays above the kernel's screen while
-    ``sqrt(3) * that bound < margin - screen``.
+    sqrt(3)-Lipschitz, so a sample left out (trilinear phi > screen + margin
+    at selection) stays above the kernel's screen while
+    ``sqrt(3) * that bound < margin``.
     """
     pair_int = cargs[3]
     pair_real = cargs[4]
-    grid_real = cargs[2]
     if not (cref[k, 0] == cref[k, 0]):
         return True
     A = np.empty((3, 3))
@@ -161,7 +160,7 @@ def _pair_moved(cargs, cref, R, p, margin_m, k):
             dci += (A[i, j] - cref[k, 3 * i + j]) * pair_real[k, 3 + j]
         dc2 += dci * dci
     bound = math.sqrt(dc2) + math.sqrt(da) * pair_real[k, 6]
-    return math.sqrt(3.0) * bound >= margin_m - grid_real[pair_int[k, 2], 5]
+    return math.sqrt(3.0) * bound >= margin_m
 
 
 def active_set_arrays(kernel_args):
@@ -190,7 +189,8 @@ def active_set_arrays(kernel_args):
 
 @njit(cache=True)
 def _contact_select(cargs, cact, cref, R, p, margin_m, k):
-    """Fill pair ``k``'s slots of the active-set arrays ``cact`` with its samples whose trilinear phi <= margin.
+    """Fill pair ``k``'s slots of the active-set arrays ``cact`` with its samples whose trilinear phi is at most
+    the grid's screen plus ``margin_m``.
 
     Clusters and patches keep their original bounding spheres (they still
     bound the subset) and the samples their original order, so
@@ -240,6 +240,7 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, k):
     ox = grid_real[g, 0]
     oy = grid_real[g, 1]
     oz = grid_real[g, 2]
+    reach = margin_m + grid_real[g, 5]
     a_pair_int[k, 4] = n_cl
     for cl in range(pair_int[k, 4], pair_int[k, 5]):
         bx, by, bz = cluster_real[cl, 0], cluster_real[cl, 1], cluster_real[cl, 2]
@@ -248,7 +249,7 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, k):
             ((A[0, 0] * bx + A[0, 1] * by + A[0, 2] * bz + t[0]) - ox) * inv_h,
             ((A[1, 0] * bx + A[1, 1] * by + A[1, 2] * bz + t[1]) - oy) * inv_h,
             ((A[2, 0] * bx + A[2, 1] * by + A[2, 2] * bz + t[2]) - oz) * inv_h)
-        if phi_c - sq3 * cluster_real[cl, 3] > margin_m:
+        if phi_c - sq3 * cluster_real[cl, 3] > reach:
             continue
         patches_before = n_pa
         for q in range(cluster_patch_start[cl], cluster_patch_start[cl + 1]):
@@ -258,7 +259,7 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, k):
                 ((A[0, 0] * bx + A[0, 1] * by + A[0, 2] * bz + t[0]) - ox) * inv_h,
                 ((A[1, 0] * bx + A[1, 1] * by + A[1, 2] * bz + t[1]) - oy) * inv_h,
                 ((A[2, 0] * bx + A[2, 1] * by + A[2, 2] * bz + t[2]) - oz) * inv_h)
-            if phi_q - sq3 * patch_real[q, 3] > margin_m:
+            if phi_q - sq3 * patch_real[q, 3] > reach:
                 continue
             samples_before = n_sa
             for n in range(patch_sample_start[q], patch_sample_start[q + 1]):
@@ -268,7 +269,7 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, k):
                     ((A[0, 0] * sx + A[0, 1] * sy + A[0, 2] * sz + t[0]) - ox) * inv_h,
                     ((A[1, 0] * sx + A[1, 1] * sy + A[1, 2] * sz + t[1]) - oy) * inv_h,
                     ((A[2, 0] * sx + A[2, 1] * sy + A[2, 2] * sz + t[2]) - oz) * inv_h)
-                if phi > margin_m:
+                if phi > reach:
                     continue
                 for c in range(sample_real.shape[1]):
                     a_sample_real[n_sa, c] = sample_real[n, c]
@@ -1217,6 +1218,26 @@ def _static_trial(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts
                      True, ws, idx, nf, r)
 
 
+def _newton_direction(J: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Newton step ``dx`` with ``J dx = -r`` over the coordinates something loads.
+
+    A free coordinate whose Jacobian row and column are both zero (to roundoff of the largest
+    entry) is unloaded: nothing acts on it and it acts on nothing, e.g. the quadriceps carriage
+    while its tendon is slack. Kept in the system it leaves ``J`` singular to roundoff, and a
+    direct solve returns a huge, meaningless step (the step limit then shrinks it to a crawl);
+    it is left where it is. The rest is solved directly, by least squares if still singular.
+    """
+    tiny = 1e-12 * float(np.max(np.abs(J), initial=0.0))
+    live = (np.max(np.abs(J), axis=1) > tiny) | (np.max(np.abs(J), axis=0) > tiny)
+    dx = np.zeros_like(r)
+    Jl = J[np.ix_(live, live)]
+    try:
+        dx[live] = np.linalg.solve(Jl, -r[live])
+    except np.linalg.LinAlgError:
+        dx[live] = np.linalg.lstsq(Jl, -r[live], rcond=None)[0]
+    return dx
+
+
 # ---------------------------------------------------------------- Python API
 
 @dataclass(frozen=True)
@@ -1266,10 +1287,10 @@ class ModelOptions:
         opposes its acceleration; about 2x more increments on the laxity curve)
     wrap_update_every : int, increments between wrapped-path refreshes (1: every increment)
     contact_active_margin_m : float or None, m, contact active set: only slave samples whose
-        (trilinear) distance to the master was below this margin at the last selection are
-        evaluated; the selection is redone as soon as the relative motion since could bring
-        another sample within the kernel's screen, so results equal the full evaluation
-        (tested). None: every sample every increment.
+        (trilinear) distance to the master was below the kernel's screen plus this margin at
+        the last selection are evaluated; the selection is redone as soon as the relative
+        motion since could bring another sample within the screen, so results equal the full
+        evaluation (tested). None: every sample every increment.
     hold_stiffness_n_m_per_rad, hold_damping_n_m_s_per_rad, hold_moment_limit_n_m : float,
         flexion-hold servo of ``settle`` (its moment saturates at the limit, like a hand)
     """
@@ -1965,10 +1986,7 @@ class KneeModel:
             if it >= max_iterations:
                 return itg.RelaxationResult(False, rf, rm, 0.0, it, f"newton: not converged in {it} iterations")
             it += 1
-            try:
-                dx = np.linalg.solve(J, -r)
-            except np.linalg.LinAlgError:
-                dx = np.linalg.lstsq(J, -r, rcond=None)[0]
+            dx = _newton_direction(J, r)
             phi0 = float(np.sum((scale * r) ** 2))
             best = min(best, phi0)
             big = float(np.max(np.abs(dx) / (radius * cap)))
