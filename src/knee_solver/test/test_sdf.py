@@ -227,16 +227,21 @@ def test_cubic_interpolant_is_continuous_with_continuous_gradient(sphere25_grid)
 
 def test_screen_is_the_floor_on_a_smooth_sphere(sphere25_grid):
     """A 25 mm sphere at 0.5 mm spacing: the trilinear excess over the tricubic value is ~4 um
-    (3 h^2 / 8 R), below the 0.04-spacing floor, so the screen is the floor."""
-    assert sphere25_grid.screen_m == pytest.approx(sdf.SCREEN_FLOOR_SPACINGS * sphere25_grid.spacing_m, rel=1e-12)
+    (3 h^2 / 8 R), below the 0.04-spacing floor, so every block's screen is the floor."""
+    floor = sdf.SCREEN_FLOOR_SPACINGS * sphere25_grid.spacing_m
+    np.testing.assert_allclose(sphere25_grid.screen_blocks_m, floor, rtol=1e-12)
+    b = sdf.SCREEN_BLOCK_CELLS
+    assert sphere25_grid.screen_blocks_m.shape == tuple((n - 2) // b + 1 for n in sphere25_grid.shape)
 
 
 def test_screen_covers_the_tricubic_field_at_a_components_sharp_rims():
     """ps_tka's femoral component (box corners, condylar rims): at 300 000 random points in cells
-    next to its surface (not the sub-points the screen was measured at), every point with a
-    negative tricubic value has a trilinear value at or below the grid's screen, so a kernel
-    skipping the points above it skips none in contact. The old fixed screen of 0.04 spacings
-    fails this (the largest such trilinear value is asserted above it)."""
+    next to its surface (not the sub-points the screens were measured at), every point with a
+    negative tricubic value has a trilinear value at or below the screen of its cell's block, so
+    a kernel skipping the points above it skips none in contact. One screen of 0.04 spacings
+    (the old fixed value, and the floor) fails this: the largest such trilinear value is asserted
+    above it. On smooth parts of the surface the blocks' screens stay small, so the kernel does
+    not evaluate the tricubic field 0.1 mm off the surface everywhere."""
     from knee_solver.core import contact
     from knee_solver.core.specimen import bundled_specimen_path, load_specimen
 
@@ -248,10 +253,15 @@ def test_screen_covers_the_tricubic_field_at_a_components_sharp_rims():
     points = grid.origin_m + h * (cells + rng.uniform(0.0, 1.0, (len(cells), 3)))
     cubic, _ = sdf.sdf_evaluate(grid, points, order="cubic")
     linear, _ = sdf.sdf_evaluate(grid, points, order="linear")
+    b = cells // sdf.SCREEN_BLOCK_CELLS
+    screen = grid.screen_blocks_m[b[:, 0], b[:, 1], b[:, 2]]
     inside = cubic < 0.0
-    worst = float(linear[inside].max())
-    assert worst <= grid.screen_m, (worst, grid.screen_m)
-    assert worst > sdf.SCREEN_FLOOR_SPACINGS * h, worst
+    excess = linear[inside] - screen[inside]
+    assert excess.max() <= 0.0, (excess.max(), int(np.sum(excess > 0)))
+    assert linear[inside].max() > sdf.SCREEN_FLOOR_SPACINGS * h, linear[inside].max()
+    # measured: the median point's block screen is 65 um, the largest 166 um; a quarter of the
+    # near-surface blocks keep the 20 um floor
+    assert np.median(screen) < 0.5 * grid.screen_m, (np.median(screen), grid.screen_m)
 
 
 def test_cache_round_trip_and_key(tmp_path):
@@ -262,6 +272,7 @@ def test_cache_round_trip_and_key(tmp_path):
     assert warm.from_cache
     np.testing.assert_array_equal(warm.values_m, cold.values_m)
     np.testing.assert_array_equal(warm.origin_m, cold.origin_m)
+    np.testing.assert_array_equal(warm.screen_blocks_m, cold.screen_blocks_m)
     assert warm.screen_m == cold.screen_m > 0.0
     assert warm.values_m.flags.c_contiguous and warm.values_m.dtype == np.float64
     other = sdf.build_sdf_grid(mesh, spacing_m=1e-3, band_m=4e-3, cache_dir=tmp_path)

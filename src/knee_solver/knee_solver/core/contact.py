@@ -49,10 +49,11 @@ skipped when the trilinear ``phi`` at its centre exceeds
 ``sqrt(3) * radius + screen``; this is exact because the trilinear
 interpolant of a 1-Lipschitz field has every partial derivative bounded by 1.
 Samples with trilinear ``phi > screen`` are skipped before the tricubic
-evaluation. ``screen`` is the grid's own :attr:`sdf.SignedDistanceGrid.screen_m`:
-the trilinear-over-tricubic excess measured at the grid's sharpest convex
-features (box corners, condylar rims), with a safety factor. A fixed screen
-small enough for smooth regions (0.04 spacings) skipped samples that were in
+evaluation. ``screen`` is the grid's own, per block of 8^3 cells
+(:attr:`sdf.SignedDistanceGrid.screen_blocks_m`): the trilinear-over-tricubic
+excess measured on the grid, with a safety factor; ~0.26 spacings next to a
+component's box corners and condylar rims, the 0.04-spacing floor on smooth
+surfaces. One fixed screen of 0.04 spacings skipped samples that were in
 contact at such edges, and the force jumped by newtons when one crossed it;
 quasi-static settles then had no equilibrium to find.
 
@@ -118,6 +119,7 @@ STAT_N_CONTACT = 10  # number of samples in contact
 N_STATS = 11
 
 _SQRT3 = math.sqrt(3.0)
+_BLOCK = sdf.SCREEN_BLOCK_CELLS
 
 
 def foundation_modulus_pa(elastic_modulus_pa: float, poissons_ratio: float) -> float:
@@ -208,7 +210,11 @@ class ContactModel:
     grid_offset : (n_grids,) int64, start of each grid in ``grid_values_m``.
     grid_shape : (n_grids, 3) int64.
     grid_origin_m : (n_grids, 3) float64, m, master frame.
-    grid_spacing_m, grid_band_m, grid_screen_m : (n_grids,) float64, m.
+    grid_spacing_m, grid_band_m : (n_grids,) float64, m.
+    grid_screen_m : (n_grids,) float64, m, each grid's largest block screen
+        (``SignedDistanceGrid.screen_m``; 0 for linear interpolation). The kernel screens
+        samples by their block's screen (``SignedDistanceGrid.screen_blocks_m``) and
+        clusters and patches by this.
     interpolation : str, 'cubic' or 'linear'.
     friction_velocity_scale_m_per_s : float, m/s.
     nonlinear_cap_ratio : float, r_c in (0, 1).
@@ -271,6 +277,20 @@ class ContactModel:
         def i64(*columns):
             return np.ascontiguousarray(np.column_stack(columns), dtype=np.int64)
 
+        # per-block screens of every grid, flattened (zero for linear interpolation: the
+        # trilinear value is the value)
+        blocks, block_shape = [], []
+        for g in self.grids:
+            if self.interpolation == "cubic":
+                b = g.screen_blocks_m if g.screen_blocks_m is not None else \
+                    sdf.cubic_screen_blocks_m(g.values_m, g.spacing_m)
+            else:
+                b = np.zeros(tuple((n - 2) // sdf.SCREEN_BLOCK_CELLS + 1 for n in g.shape))
+            blocks.append(np.asarray(b, dtype=np.float64).reshape(-1))
+            block_shape.append(b.shape)
+        block_offset = np.concatenate([[0], np.cumsum([b.size for b in blocks])])[:-1]
+        screen_blocks = np.ascontiguousarray(np.concatenate(blocks) if blocks else np.zeros(0))
+        screen_min = np.array([b.min() if b.size else 0.0 for b in blocks])
         # Packed, row-per-item copies for the kernel (few arguments, one cache
         # line per sample); the named fields above stay the readable form.
         object.__setattr__(
@@ -278,8 +298,10 @@ class ContactModel:
             "kernel_args",
             (
                 self.grid_values_m,
-                i64(self.grid_offset, self.grid_shape),
-                f64(self.grid_origin_m, self.grid_spacing_m, 1.0 / self.grid_spacing_m, self.grid_screen_m),
+                i64(self.grid_offset, self.grid_shape, block_offset, np.asarray(block_shape, dtype=np.int64)
+                    .reshape(-1, 3)),
+                f64(self.grid_origin_m, self.grid_spacing_m, 1.0 / self.grid_spacing_m, self.grid_screen_m,
+                    screen_min),
                 i64(self.pair_master_body, self.pair_slave_body, self.pair_grid, self.pair_law,
                     self.pair_cluster_start[:-1], self.pair_cluster_start[1:]),
                 f64(self.pair_foundation_modulus_pa, self.pair_thickness_m, self.pair_friction_coefficient,
@@ -290,6 +312,7 @@ class ContactModel:
                 self.patch_sample_start,
                 f64(self.sample_point_m, self.sample_normal, self.sample_area_m2),
                 settings,
+                screen_blocks,
             ),
         )
 
@@ -743,10 +766,10 @@ def build_contact_model_from_meshes(
 
 
 def _grid_screen_m(grid: sdf.SignedDistanceGrid) -> float:
-    """The tricubic kernel's trilinear pre-screen for ``grid`` (measured now if the grid lacks it)."""
-    if math.isfinite(grid.screen_m):
-        return float(grid.screen_m)
-    return sdf.cubic_screen_m(grid.values_m, grid.spacing_m)
+    """The tricubic kernel's largest trilinear pre-screen for ``grid`` (measured now if the grid lacks it)."""
+    if grid.screen_blocks_m is not None:
+        return grid.screen_m
+    return float(np.max(sdf.cubic_screen_blocks_m(grid.values_m, grid.spacing_m)))
 
 
 def build_contact_model(
@@ -861,13 +884,15 @@ def _trilinear_inside(values, off, ny, nz, u, v, w, i, j, k):
 @njit(cache=True)
 def contact_kernel(
     grid_values, grid_int, grid_real, pair_int, pair_real,
-    cluster_real, cluster_patch_start, patch_real, patch_sample_start, sample_real, settings,
+    cluster_real, cluster_patch_start, patch_real, patch_sample_start, sample_real, settings, screen_blocks,
     R, p, v, w, force_out, moment_out, stats_out,
 ):
     """Accumulate contact wrenches of all pairs; fill per-pair stats.
 
-    The first 11 arguments are ``ContactModel.kernel_args`` (packed rows:
-    grid_int [offset, nx, ny, nz]; grid_real [ox, oy, oz, h, 1/h, screen];
+    The first 12 arguments are ``ContactModel.kernel_args`` (packed rows:
+    grid_int [offset, nx, ny, nz, screen block offset, bx, by, bz];
+    grid_real [ox, oy, oz, h, 1/h, largest block screen, smallest block screen];
+    screen_blocks: every grid's per-block screens, flattened;
     pair_int [master, slave, grid, law, first cluster, end cluster];
     pair_real [K, h_layer, mu, cx, cy, cz, radius]; cluster_real and
     patch_real [cx, cy, cz, radius]; sample_real [x, y, z, nx, ny, nz, area],
@@ -898,6 +923,10 @@ def contact_kernel(
         h = grid_real[g, 3]
         inv_h = grid_real[g, 4]
         screen = grid_real[g, 5]
+        screen_min = grid_real[g, 6]
+        boff = grid_int[g, 4]
+        bby = grid_int[g, 6]
+        bbz = grid_int[g, 7]
         # slave -> master frame: x_m = A x_s + t, A = R_m^T R_s
         a00 = R[m, 0, 0] * R[s, 0, 0] + R[m, 1, 0] * R[s, 1, 0] + R[m, 2, 0] * R[s, 2, 0]
         a01 = R[m, 0, 0] * R[s, 0, 1] + R[m, 1, 0] * R[s, 1, 1] + R[m, 2, 0] * R[s, 2, 1]
@@ -994,8 +1023,8 @@ def contact_kernel(
                 reach = _SQRT3 * patch_real[q, 3]
                 if phi_patch - reach > screen:
                     continue
-                # every sample of a patch this deep passes the screen: skip it
-                screened = phi_patch + reach > screen
+                # every sample of a patch this deep passes any block's screen: skip it
+                screened = phi_patch + reach > screen_min
                 for n in range(patch_sample_start[q], patch_sample_start[q + 1]):
                     sx = sample_real[n, 0]
                     sy = sample_real[n, 1]
@@ -1006,10 +1035,13 @@ def contact_kernel(
                     # outside the grid box the field is +band: never in contact
                     if not (0.0 <= u < u_hi and 0.0 <= vv < v_hi and 0.0 <= ww < w_hi):
                         continue
-                    if screened and _trilinear_inside(
-                        grid_values, off, ny, nz, u, vv, ww, int(u), int(vv), int(ww)
-                    ) > screen:
-                        continue
+                    if screened:
+                        iu = int(u)
+                        iv = int(vv)
+                        iw = int(ww)
+                        sb = screen_blocks[boff + ((iu // _BLOCK) * bby + iv // _BLOCK) * bbz + iw // _BLOCK]
+                        if _trilinear_inside(grid_values, off, ny, nz, u, vv, ww, iu, iv, iw) > sb:
+                            continue
                     if cubic:
                         phi, gx, gy, gz = sdf.cubic_grad_index(grid_values, off, nx, ny, nz, u, vv, ww)
                     else:

@@ -178,7 +178,7 @@ def active_set_arrays(kernel_args):
     cact = (kernel_args[0], kernel_args[1], kernel_args[2], np.array(kernel_args[3], copy=True), kernel_args[4],
             np.zeros((cl.shape[0] + n_pairs, cl.shape[1])), np.zeros(cl.shape[0] + n_pairs + 1, dtype=np.int64),
             np.zeros((pa.shape[0] + n_pairs, pa.shape[1])), np.zeros(pa.shape[0] + n_pairs + 1, dtype=np.int64),
-            np.zeros_like(sa), kernel_args[10])
+            np.zeros_like(sa), kernel_args[10], kernel_args[11])
     R = np.repeat(np.eye(3)[None], B.N_BODIES, axis=0)
     p = np.zeros((B.N_BODIES, 3))
     cref = np.zeros((n_pairs, 12))

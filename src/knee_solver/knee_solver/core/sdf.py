@@ -60,14 +60,14 @@ __all__ = [
     "winding_number_reference",
     "sdf_evaluate",
     "sdf_evaluate_reference",
-    "cubic_screen_m",
+    "cubic_screen_blocks_m",
     "interp_linear",
     "interp_cubic_grad",
 ]
 
 #: Bumped whenever the stored grid layout or the build algorithm changes, so
 #: stale cache files are never read.
-SDF_FORMAT_VERSION = "kneesim-sdf/2"
+SDF_FORMAT_VERSION = "kneesim-sdf/5"
 
 _INTERP_ORDERS = {"linear": 0, "cubic": 1}
 
@@ -94,11 +94,13 @@ class SignedDistanceGrid:
         reports only; it never enters a computation.
     from_cache : bool
         Whether this instance was read from the disk cache.
-    screen_m : float, m
-        Trilinear pre-screen of the tricubic field (:func:`cubic_screen_m`): where
-        the trilinear value exceeds it the tricubic value is non-negative, so a
-        contact kernel may skip the tricubic evaluation there. NaN: not computed
-        (a grid made by hand); :func:`build_sdf_grid` always sets it.
+    screen_blocks_m : (bx, by, bz) float64 or None, m
+        Trilinear pre-screen of the tricubic field per block of
+        ``SCREEN_BLOCK_CELLS``^3 cells (:func:`cubic_screen_blocks_m`): in a cell of
+        block (i // B, j // B, k // B), where the trilinear value exceeds the
+        block's screen the tricubic value is non-negative, so a contact kernel may
+        skip the tricubic evaluation there. None: not computed (a grid made by
+        hand); :func:`build_sdf_grid` always sets it.
     """
 
     values_m: np.ndarray
@@ -108,7 +110,12 @@ class SignedDistanceGrid:
     mesh_hash: str
     build_time_s: float = 0.0
     from_cache: bool = False
-    screen_m: float = float("nan")
+    screen_blocks_m: np.ndarray | None = None
+
+    @property
+    def screen_m(self) -> float:
+        """Largest block screen (m; NaN if not computed): a screen valid over the whole grid."""
+        return float("nan") if self.screen_blocks_m is None else float(np.max(self.screen_blocks_m))
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -817,54 +824,62 @@ def interp_cubic_grad(values, offset, nx, ny, nz, ox, oy, oz, h, x, y, z):
     return value, gu / h, gv / h, gw / h
 
 
-#: sub-points per cell axis and safety factor of :func:`cubic_screen_m`, and its floor (spacings)
+#: sub-points per cell axis, safety factor and floor (spacings) of :func:`cubic_screen_blocks_m`,
+#: and the block edge in cells
 SCREEN_SUBPOINTS = 4
 SCREEN_SAFETY = 1.5
 SCREEN_FLOOR_SPACINGS = 0.04
+SCREEN_BLOCK_CELLS = 8
 
 
 @njit(cache=True)
-def _screen_search(values, nx, ny, nz, h, n_sub):
-    """Largest trilinear value over the cell-centred ``n_sub**3`` sub-points of the cells with a node
-    value below two spacings where the tricubic value is negative (0 if there is none)."""
-    worst = 0.0
+def _screen_search(values, nx, ny, nz, h, n_sub, block, out):
+    """Per block of ``block``^3 cells (``out`` (bx, by, bz), zeroed by the caller): the largest
+    excess of the trilinear over the tricubic value at the cell-centred ``n_sub**3`` sub-points of
+    its cells with a node within two spacings of the surface. Where the tricubic value is
+    negative the trilinear one is below that excess; deeper inside both are far below zero."""
     sx = ny * nz
     for i in range(nx - 1):
         for j in range(ny - 1):
             for k in range(nz - 1):
                 base = (i * ny + j) * nz + k
-                lo = min(values[base], values[base + 1], values[base + nz], values[base + nz + 1],
-                         values[base + sx], values[base + sx + 1], values[base + sx + nz],
-                         values[base + sx + nz + 1])
-                if lo > 2.0 * h:
+                near = min(abs(values[base]), abs(values[base + 1]), abs(values[base + nz]),
+                           abs(values[base + nz + 1]), abs(values[base + sx]), abs(values[base + sx + 1]),
+                           abs(values[base + sx + nz]), abs(values[base + sx + nz + 1]))
+                if near > 2.0 * h:
                     continue
+                worst = out[i // block, j // block, k // block]
                 for a in range(n_sub):
                     u = i + (a + 0.5) / n_sub
                     for b in range(n_sub):
                         v = j + (b + 0.5) / n_sub
                         for c in range(n_sub):
                             w = k + (c + 0.5) / n_sub
-                            if cubic_grad_index(values, 0, nx, ny, nz, u, v, w)[0] < 0.0:
-                                lin = interp_linear(values, 0, nx, ny, nz, 0.0, 0.0, 0.0, 1.0, u, v, w)
-                                if lin > worst:
-                                    worst = lin
-    return worst
+                            excess = interp_linear(values, 0, nx, ny, nz, 0.0, 0.0, 0.0, 1.0, u, v, w) - \
+                                cubic_grad_index(values, 0, nx, ny, nz, u, v, w)[0]
+                            if excess > worst:
+                                worst = excess
+                out[i // block, j // block, k // block] = worst
 
 
-def cubic_screen_m(values_m: np.ndarray, spacing_m: float) -> float:
-    """Trilinear value above which the tricubic value of this grid is taken to be non-negative, m.
+def cubic_screen_blocks_m(values_m: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Trilinear values above which the tricubic value of this grid is taken to be non-negative,
+    per block of ``SCREEN_BLOCK_CELLS``^3 cells, m.
 
     Catmull-Rom tricubic and trilinear interpolation differ most at sharp
     convex features (a component's box corners, a condyle's rim), where the
-    trilinear value lies above the tricubic one by a fraction of a spacing. A
-    contact kernel that skips the tricubic evaluation where the trilinear
-    value is above a fixed screen loses samples that are in contact there,
-    and the contact force jumps when one of them crosses the screen. This
-    measures the margin on the grid itself: the largest trilinear value at
-    ``SCREEN_SUBPOINTS**3`` sub-points per near-surface cell whose tricubic
-    value is negative, times ``SCREEN_SAFETY`` (the sub-points sample the
-    cells, they do not bound them), and at least ``SCREEN_FLOOR_SPACINGS``
-    spacings.
+    trilinear value lies above the tricubic one by a fraction of a spacing; on
+    smooth surfaces by microns. A contact kernel that skips the tricubic
+    evaluation where the trilinear value is above one fixed screen either
+    loses samples that are in contact at sharp features (and the contact force
+    jumps when one of them crosses the screen) or evaluates the tricubic field
+    far from the surface everywhere else. This measures the screen on the grid
+    itself, block by block: the largest excess of the trilinear over the
+    tricubic value at ``SCREEN_SUBPOINTS``^3 sub-points per near-surface cell
+    (where the tricubic value is negative, the trilinear value is below the
+    excess), the largest in the block, times ``SCREEN_SAFETY`` (the sub-points
+    sample each cell's excess, they do not bound it), and at least
+    ``SCREEN_FLOOR_SPACINGS`` spacings.
 
     Parameters
     ----------
@@ -873,12 +888,14 @@ def cubic_screen_m(values_m: np.ndarray, spacing_m: float) -> float:
 
     Returns
     -------
-    float, m
+    (bx, by, bz) float64, m; block (I, J, K) covers the cells (i, j, k) with i // B == I etc.
     """
     values = np.ascontiguousarray(values_m, dtype=np.float64)
     nx, ny, nz = values.shape
-    worst = _screen_search(values.reshape(-1), nx, ny, nz, float(spacing_m), SCREEN_SUBPOINTS)
-    return float(max(SCREEN_SAFETY * worst, SCREEN_FLOOR_SPACINGS * spacing_m))
+    b = SCREEN_BLOCK_CELLS
+    out = np.zeros(((nx - 2) // b + 1, (ny - 2) // b + 1, (nz - 2) // b + 1))
+    _screen_search(values.reshape(-1), nx, ny, nz, float(spacing_m), SCREEN_SUBPOINTS, b, out)
+    return np.ascontiguousarray(np.maximum(SCREEN_SAFETY * out, SCREEN_FLOOR_SPACINGS * float(spacing_m)))
 
 
 @njit(cache=True)
@@ -1211,17 +1228,17 @@ def build_sdf_grid(
                             mesh_hash=digest,
                             build_time_s=float(data["build_time_s"]),
                             from_cache=True,
-                            screen_m=float(data["screen_m"]),
+                            screen_blocks_m=np.ascontiguousarray(data["screen_blocks_m"], dtype=np.float64),
                         )
             except (OSError, KeyError, ValueError):
                 pass  # unreadable cache entry: rebuild and overwrite it
     start = time.perf_counter()
     values, origin = _build_values(normals, spacing_m, band_m)
-    screen_m = cubic_screen_m(values, spacing_m)
+    screen_blocks_m = cubic_screen_blocks_m(values, spacing_m)
     build_time_s = time.perf_counter() - start
     grid = SignedDistanceGrid(
         values_m=values, origin_m=origin, spacing_m=spacing_m, band_m=band_m,
-        mesh_hash=digest, build_time_s=build_time_s, from_cache=False, screen_m=screen_m,
+        mesh_hash=digest, build_time_s=build_time_s, from_cache=False, screen_blocks_m=screen_blocks_m,
     )
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -1231,7 +1248,7 @@ def build_sdf_grid(
                 np.savez(
                     handle, values_m=values, origin_m=origin, spacing_m=spacing_m, band_m=band_m,
                     mesh_hash=digest, version=SDF_FORMAT_VERSION, build_time_s=build_time_s,
-                    screen_m=screen_m,
+                    screen_blocks_m=screen_blocks_m,
                 )
             os.replace(tmp, path)
         except BaseException:
