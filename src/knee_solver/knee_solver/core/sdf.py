@@ -20,7 +20,10 @@ and gradient, third-order accurate on smooth surfaces). Trilinear
 interpolation of a convex field overestimates it (by about
 ``spacing**2 * curvature / 8`` per axis); the tricubic form removes most of
 that bias, which matters for stiff contact where penetrations are tens of
-micrometres.
+micrometres. Each grid also carries its measured trilinear pre-screen per
+block of cells (:func:`cubic_screen_blocks_m`), so a contact kernel can skip
+the tricubic evaluation far from the surface without skipping any point the
+tricubic field puts inside.
 
 Signs inside the band come from angle-weighted pseudo-normals (Baerentzen &
 Aanaes 2005): the sign of ``(x - c) . n`` at the closest point ``c`` with the
