@@ -51,7 +51,7 @@ interpolant of a 1-Lipschitz field has every partial derivative bounded by 1.
 Samples with trilinear ``phi > screen`` are skipped before the tricubic
 evaluation. ``screen`` is the grid's own, per block of 8^3 cells
 (:attr:`sdf.SignedDistanceGrid.screen_blocks_m`): the trilinear-over-tricubic
-excess measured on the grid, with a safety factor; ~0.26 spacings next to a
+excess measured on the grid, with a safety factor; up to a third of a spacing next to a
 component's box corners and condylar rims, the 0.04-spacing floor on smooth
 surfaces. One fixed screen of 0.04 spacings skipped samples that were in
 contact at such edges, and the force jumped by newtons when one crossed it;
