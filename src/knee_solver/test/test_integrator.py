@@ -109,3 +109,28 @@ def test_bad_matrices_are_named():
         it.stable_increment(np.eye(2), np.eye(3))
     with pytest.raises(ValueError, match="safety"):
         it.stable_increment(np.eye(2), np.eye(2), safety=1.5)
+
+
+def test_dynamic_relaxation_stops_a_limit_cycle_but_not_a_slow_creep():
+    """stall_checks: a residual that cycles between 2 and 9 times the tolerance (a limit cycle:
+    no 10 % gain on its best in 50 checks) stops after 50 checks past its best, reported as
+    stalled; one that falls by 0.5 % per check (creeps) runs to convergence."""
+    def cycling(n, state=[0]):
+        state[0] += 1
+        return 0.0, 2.0 + 7.0 * (state[0] % 5) / 4.0, 0.0
+
+    res = it.dynamic_relaxation(cycling, force_tol_n=1.0, moment_tol_nm=1.0, kinetic_energy_tol_j=1.0,
+                                max_iterations=200 * 200, check_every=200, stall_checks=50)
+    assert not res.converged and res.message.startswith("stalled")
+    assert res.iterations == 200 * 55        # its best (2x tolerance) first at check 5
+    creep = iter(10.0 * 0.995 ** np.arange(1, 2000))
+
+    def creeping(n):
+        return 0.0, float(next(creep)), 0.0
+
+    res = it.dynamic_relaxation(creeping, force_tol_n=1.0, moment_tol_nm=1.0, kinetic_energy_tol_j=1.0,
+                                max_iterations=200 * 2000, check_every=200, stall_checks=50)
+    assert res.converged, res.message
+    with pytest.raises(ValueError):
+        it.dynamic_relaxation(creeping, force_tol_n=1.0, moment_tol_nm=1.0, kinetic_energy_tol_j=1.0,
+                              max_iterations=10, stall_checks=0)

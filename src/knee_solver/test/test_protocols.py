@@ -50,6 +50,8 @@ def test_bundled_protocols_load_with_the_stated_loads_and_angles():
     ({"settle": {"max_iterations": 1.5}}, "settle.max_iterations"),
     ({"settle": {"method": "implicit"}}, "settle.method"),
     ({"settle": {"approach_step_deg": 0.0}}, "settle.approach_step_deg"),
+    ({"settle": {"stall_increments": 0}}, "settle.stall_increments"),
+    ({"settle": {"stall_increments": 100.5}}, "settle.stall_increments"),
     ({"bogus": 1}, "bogus"),
 ])
 def test_protocol_errors_name_the_file_and_field(changes, field):
@@ -62,6 +64,10 @@ def test_protocol_round_trips_through_its_dict_form():
     p = P.parse_protocol(_raw(), source="a")
     q = P.parse_protocol(p.to_dict(), source="b")
     assert q.flexion_rad == p.flexion_rad and np.array_equal(q.tests[0].loads, p.tests[0].loads)
+    assert "stall_increments" not in p.to_dict()["settle"] and q.settle == p.settle
+    s = P.parse_protocol(_raw(settle={"stall_increments": 10000}), source="c")
+    assert s.settle.stall_increments == 10000
+    assert P.parse_protocol(s.to_dict(), source="d").settle == s.settle
 
 
 def test_bundle_stiffness_is_split_in_proportion_and_strain_set_on_every_member(ps_tka):

@@ -247,9 +247,15 @@ class RelaxationResult:
         return self.converged
 
 
+#: a relaxation with a stall limit of n checks stops when the best residual of its last n checks
+#: is not below this fraction of the best before them
+STALL_IMPROVEMENT = 0.9
+
+
 def dynamic_relaxation(chunk: Callable[[int], tuple[float, float, float]], *,
                        force_tol_n: float, moment_tol_nm: float, kinetic_energy_tol_j: float,
-                       max_iterations: int, check_every: int = 200) -> RelaxationResult:
+                       max_iterations: int, check_every: int = 200,
+                       stall_checks: int | None = None) -> RelaxationResult:
     """Run damped explicit chunks until static equilibrium (or give up).
 
     Parameters
@@ -261,6 +267,12 @@ def dynamic_relaxation(chunk: Callable[[int], tuple[float, float, float]], *,
         Convergence: every quantity at or below its tolerance.
     max_iterations : int, explicit steps
     check_every : int, steps per chunk
+    stall_checks : int, optional
+        Give up early (not converged, message ``stalled ...``) once the best residual
+        ``max(rf / force_tol_n, rm / moment_tol_nm)`` of the last ``stall_checks`` checks is
+        not below ``STALL_IMPROVEMENT`` times the best before them: a relaxation that
+        limit-cycles (residual up and down without trend) instead of creeping toward
+        equilibrium. None: run to ``max_iterations``.
 
     Returns
     -------
@@ -268,8 +280,11 @@ def dynamic_relaxation(chunk: Callable[[int], tuple[float, float, float]], *,
     """
     if max_iterations <= 0 or check_every <= 0:
         raise ValueError("max_iterations and check_every must be positive")
+    if stall_checks is not None and stall_checks <= 0:
+        raise ValueError("stall_checks must be positive")
     done = 0
     ke = rf = rm = np.inf
+    history: list[float] = []
     while done < max_iterations:
         n = min(check_every, max_iterations - done)
         ke, rf, rm = chunk(n)
@@ -279,6 +294,13 @@ def dynamic_relaxation(chunk: Callable[[int], tuple[float, float, float]], *,
                                     "diverged (non-finite state): reduce the increment")
         if rf <= force_tol_n and rm <= moment_tol_nm and ke <= kinetic_energy_tol_j:
             return RelaxationResult(True, float(rf), float(rm), float(ke), done, "converged")
+        if stall_checks is not None:
+            history.append(max(rf / force_tol_n, rm / moment_tol_nm))
+            if len(history) > stall_checks and \
+                    min(history[-stall_checks:]) > STALL_IMPROVEMENT * min(history[:-stall_checks]):
+                return RelaxationResult(False, float(rf), float(rm), float(ke), done,
+                                        f"stalled: residual not reduced in the last {stall_checks * check_every} "
+                                        f"steps")
     return RelaxationResult(False, float(rf), float(rm), float(ke), done,
                             f"not converged in {max_iterations} steps")
 

@@ -1755,7 +1755,8 @@ class KneeModel:
                force_tol_n: float = 0.05, moment_tol_nm: float = 0.005, kinetic_energy_tol_j: float = 1e-7,
                max_iterations: int = 200_000, check_every: int = 200, viscous_rate_per_s: float = 0.0,
                method: str = "relaxation", max_newton_iterations: int = 30,
-               newton_approach_force_n: float = 5.0, newton_approach_moment_nm: float = 0.5) -> SettleResult:
+               newton_approach_force_n: float = 5.0, newton_approach_moment_nm: float = 0.5,
+               stall_increments: int | None = None) -> SettleResult:
         """Quasi-static equilibrium by dynamic relaxation or by a static Newton solve.
 
         Parameters
@@ -1788,6 +1789,11 @@ class KneeModel:
         max_newton_iterations : int, Newton iterations before the fallback
         newton_approach_force_n, newton_approach_moment_nm : float, N, N m, residual below
             which ``'newton'`` starts Newton (at the start, or after relaxation chunks)
+        stall_increments : int, optional
+            Every relaxation of this settle gives up (not converged) once its residual has not
+            fallen by 10 % over this many increments (``integrator.dynamic_relaxation``'s
+            ``stall_checks``): a limit cycle that would otherwise run to ``max_iterations``.
+            None (default): no early stop.
 
         Returns
         -------
@@ -1835,12 +1841,16 @@ class KneeModel:
         residual = np.zeros(3)
         saved = [a.copy() for a in self._state_arrays()]
 
+        if stall_increments is not None and not stall_increments > 0:
+            raise ValueError(f"stall_increments: must be positive, got {stall_increments}")
+        stall_checks = None if stall_increments is None else max(1, math.ceil(stall_increments / check_every))
+
         def relax(prm_, ftol=force_tol_n, mtol=moment_tol_nm, ketol=kinetic_energy_tol_j, n_max=max_iterations):
             def chunk(n):
                 self._run(n, cmd, prm_, 0, residual)
                 return residual[2], residual[0], residual[1]
             return itg.dynamic_relaxation(chunk, force_tol_n=ftol, moment_tol_nm=mtol, kinetic_energy_tol_j=ketol,
-                                          max_iterations=n_max, check_every=check_every)
+                                          max_iterations=n_max, check_every=check_every, stall_checks=stall_checks)
         try:
             self.rig.bandwidth_rad_per_s[:] = 1e12  # demands held exactly during relaxation
             if method == "newton":

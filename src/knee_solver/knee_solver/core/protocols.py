@@ -97,7 +97,7 @@ _TOP_KEYS = {"format", "name", "description", "flexion_deg", "flexion_rad", "com
              "modes", "settle", "tests"}
 _TEST_KEYS = {"name", "load_kind", "loads", "flexion_deg", "flexion_rad"}
 _SETTLE_KEYS = {"force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j", "max_iterations", "check_every", "method",
-                "approach_step_deg"}
+                "approach_step_deg", "stall_increments"}
 #: tolerances of the intermediate settles of a staged approach (``settle.approach_step_deg``), N and N m
 APPROACH_FORCE_TOL_N = 5.0
 APPROACH_MOMENT_TOL_NM = 0.5
@@ -138,10 +138,15 @@ class SettleSettings:
     ``method``: ``'relaxation'`` (default: dynamic relaxation throughout, the reference path) or
     ``'newton'`` (relaxation only until near equilibrium, then a static Newton solve of the same
     out-of-balance forces; ``KneeModel.settle``). On ps_tka's calibration protocol the Newton
-    path matches the reference within 0.08 deg at 30 and 90 deg but not at 60 deg, where the
-    two settle external-torque steps into equilibria up to 1.2 deg apart; it was 1.75x faster
-    per angle (``bench_calibration.py --laxity-only`` prints both), so it is opt-in.
-    ``kinetic_energy_tol_j`` applies to relaxation only (a Newton equilibrium is at rest).
+    path matches the reference within 0.08 deg at 30, 60 and 90 deg and is 1.5-2x faster at 30
+    and 90 deg, but no faster overall (``bench_calibration.py --laxity-only`` prints both), so it
+    is opt-in. ``kinetic_energy_tol_j`` applies to relaxation only (a Newton equilibrium is at rest).
+
+    ``stall_increments``: stop a relaxation (not converged) once its residual has not fallen by
+    10 % in this many increments (``KneeModel.settle``); None (default) runs every relaxation to
+    ``max_iterations``. On ps_tka's calibration protocol two load steps at 60 deg limit-cycle for
+    the whole 40 000 increments; on the 37 relaxations of that protocol that converge and the 123
+    of the chapter 4 study's laxity cases, a limit of 10 000 increments never stopped one early.
 
     ``approach_step_rad`` (file: ``approach_step_deg``): flex the knee to each test angle from
     the reference pose in steps of at most this size, each settled loosely (``APPROACH_*``, by
@@ -159,14 +164,17 @@ class SettleSettings:
     check_every: int = 200
     method: str = "relaxation"
     approach_step_rad: float | None = None
+    stall_increments: int | None = None
 
 
 def _settle_dict(settle: SettleSettings) -> dict:
-    """The file form of settle settings (the approach step in degrees, left out when unset)."""
+    """The file form of settle settings (the approach step in degrees; unset options left out)."""
     out = dataclasses.asdict(settle)
     step = out.pop("approach_step_rad")
     if step is not None:
         out["approach_step_deg"] = math.degrees(step)
+    if out["stall_increments"] is None:
+        del out["stall_increments"]
     return out
 
 
@@ -348,7 +356,7 @@ def parse_protocol(raw: Any, *, source: str = "<protocol>") -> LaxityProtocol:
     if "approach_step_deg" in st_raw:
         st["approach_step_rad"] = math.radians(_num(source, "settle.approach_step_deg", st_raw["approach_step_deg"],
                                                     positive=True))
-    for key in ("max_iterations", "check_every"):
+    for key in ("max_iterations", "check_every", "stall_increments"):
         if key in st_raw:
             v = _num(source, f"settle.{key}", st_raw[key], positive=True)
             if int(v) != v:
@@ -534,7 +542,7 @@ def run_laxity(model, protocol: LaxityProtocol, *,
     st = protocol.settle
     kw = dict(force_tol_n=st.force_tol_n, moment_tol_nm=st.moment_tol_nm,
               kinetic_energy_tol_j=st.kinetic_energy_tol_j, max_iterations=st.max_iterations,
-              check_every=st.check_every, method=st.method)
+              check_every=st.check_every, method=st.method, stall_increments=st.stall_increments)
     modes = dict(protocol.modes)
     hip = _hip_command_n(model, protocol)
     angles = sorted({a for t in protocol.tests for a in protocol.angles(t)})
