@@ -75,3 +75,24 @@ def test_amv_is_compared_with_the_sample_quantiles_level_by_level(tmp_path):
     worst = json.loads((tmp_path / "out" / "report" / "results.json").read_text())["amv_vs_sampled"]
     (key, value), = worst["max_abs_difference"].items()
     assert key == "main/y" and value == pytest.approx(max(abs(float(r["difference"])) for r in rows))
+
+
+def test_a_resumed_study_keeps_the_runs_before_it_in_its_provenance(tmp_path):
+    """Two runs into one directory: the second dispatches nothing (every trial is in the store) and
+    provenance.json lists both runs, the first with its own wall time and trial count."""
+    import json
+
+    from probabilistic.core.cli import run_file
+
+    path = tmp_path / "linear.yaml"
+    path.write_text(LINEAR_STUDY)
+    out = tmp_path / "out"
+    run_file(str(path), str(out), workers=0, figures=False)
+    first = json.loads((out / "provenance.json").read_text())
+    assert len(first["runs"]) == 1 and first["runs"][0]["trials_dispatched"] > 0
+    run_file(str(path), str(out), workers=0, figures=False)
+    second = json.loads((out / "provenance.json").read_text())
+    assert [r["trials_dispatched"] for r in second["runs"]] == [first["runs"][0]["trials_dispatched"], 0]
+    assert second["runs"][0]["wall_time_s"] == first["wall_time_s"]
+    assert second["wall_time_s"] == second["runs"][1]["wall_time_s"]
+    assert second["total_wall_time_s"] == pytest.approx(first["wall_time_s"] + second["wall_time_s"])

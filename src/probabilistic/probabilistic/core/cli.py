@@ -5,7 +5,8 @@
 
 Rerunning with the same ``--out`` resumes (only missing trials run). Writes
 ``DIR/trials.jsonl`` (the result store), ``DIR/provenance.json`` (study file,
-revisions, seeds, git revision) and ``DIR/report/`` (see ``report``).
+revisions, seeds, git revision, and every run into the directory with its wall time)
+and ``DIR/report/`` (see ``report``).
 """
 
 from __future__ import annotations
@@ -33,21 +34,47 @@ def _git_revision() -> str:
         return "unknown"
 
 
+def _previous_runs(path: Path) -> list[dict]:
+    """The ``runs`` of an earlier ``provenance.json`` in the output directory (a file from before the
+    run history: its one run; unreadable or absent: none)."""
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
+    if not isinstance(old, dict):
+        return []
+    if isinstance(old.get("runs"), list):
+        return [r for r in old["runs"] if isinstance(r, dict)]
+    if "wall_time_s" in old:
+        return [{k: old.get(k) for k in ("git_revision", "dispatcher", "wall_time_s")}]
+    return []
+
+
 def write_provenance(study, source_path: str | Path, out_dir: Path, results, *, wall_time_s: float,
                      dispatcher: str) -> Path:
+    """Write ``out_dir/provenance.json``: the study, revisions, analyses, per-case trial counts, and
+    ``runs``, every run into this directory oldest first (its git revision, dispatcher, wall time
+    and trials dispatched), so a resumed study keeps the times of the runs before it.
+    ``wall_time_s`` is this run's, ``total_wall_time_s`` the sum over ``runs``."""
     from .studyfile import case_model
 
     out_dir.mkdir(parents=True, exist_ok=True)
     src = Path(source_path)
     if src.is_file():
         shutil.copyfile(src, out_dir / "study.yaml")
-    prov = {"study": study.name, "source": str(source_path), "git_revision": _git_revision(),
+    path = out_dir / "provenance.json"
+    revision = _git_revision()
+    runs = _previous_runs(path) + [{"git_revision": revision, "dispatcher": dispatcher,
+                                    "wall_time_s": wall_time_s,
+                                    "trials_dispatched": int(sum(r.n_dispatched for r in results))}]
+    prov = {"study": study.name, "source": str(source_path), "git_revision": revision,
             "case_revisions": {c.name: case_model(study, c).revision for c in study.cases},
             "analyses": [dict(a) for a in study.analyses], "dispatcher": dispatcher,
             "wall_time_s": wall_time_s,
+            "total_wall_time_s": float(sum(float(r.get("wall_time_s") or 0.0) for r in runs)),
+            "runs": runs,
             "trials": {f"{r.case}/{r.analysis}": {"n": int(r.x.shape[0]), "failed": len(r.failures),
                                                    "dispatched": r.n_dispatched} for r in results}}
-    path = out_dir / "provenance.json"
     path.write_text(json.dumps(prov, indent=1))
     return path
 
