@@ -265,3 +265,17 @@ def test_box_edge_is_the_front_of_the_ps_box_and_moves_with_the_femoral_componen
     np.testing.assert_allclose(edge2, edge @ T[:3, :3].T + T[:3, 3], atol=1e-15)
     v = np.asarray(moved.components["femoral_component"].mesh.vertices)
     assert np.min(np.linalg.norm(v[:, None, :] - edge2[None, :, :], axis=2), axis=0).max() < 1e-12
+
+
+def test_pf_squat_fails_a_step_the_flexion_hold_cannot_hold():
+    """The bundled ch. 5 loads (2000 N quadriceps, 720 N compression) against the default 50 N m
+    flexion hold: at 30 deg the quadriceps' extension moment exceeds the hold, the knee folds into
+    hyperextension (measured: -131 deg, where every step of the sweep then settled and the trial
+    reported 'ok' with the patella fixed at 5 deg of flexion), and the trial now fails naming the
+    settled flexion and the hold limit."""
+    o = TrialRunner().run(parse_request(specimen="ps_tka", protocol={"type": "pf_squat", "flexion_deg": [30.0],
+                                                                        "quadriceps_n": 2000.0,
+                                                                        "compression_n": 720.0},
+                                        outputs=["pf_flexion_rad"]))
+    assert o.status == "diverged", (o.status, o.message)
+    assert "pf_squat at 30 deg" in o.message and "hold_moment_limit_n_m" in o.message

@@ -502,6 +502,8 @@ TENDON_OUTPUTS = ("box_distance_m", "box_min_distance_m", "femoral_clearance_m",
 BOX_STRIP_HALF_WIDTH_M = 0.006
 #: edge vertices: within this distance (m) of the most posterior vertex of the strip's anterior-distal part
 BOX_EDGE_DEPTH_M = 0.001
+#: largest difference (deg) between the settled and the held knee flexion a pf_squat step accepts
+SQUAT_FLEXION_TOL_DEG = 2.0
 #: default VMO line of action: 50 deg medial of the femoral long axis in the frontal plane (the
 #: oblique fibres' 50-55 deg of Lieb & Perry 1968), no sagittal inclination
 VMO_MEDIAL_DEFAULT_RAD = math.radians(50.0)
@@ -628,6 +630,11 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     the hip sled in load mode (the sled carrying the tibiofemoral
     compression, its link weight compensated as in the laxity protocols) and
     every other rig channel free, so the knee keeps six degrees of freedom.
+    A step whose settled knee flexion is more than ``SQUAT_FLEXION_TOL_DEG``
+    from the held angle fails the trial (``diverged``): the hold is a servo
+    whose moment saturates (``ModelOptions.hold_moment_limit_n_m``), and a
+    quadriceps load it cannot resist folds the knee into hyperextension,
+    where every later step would settle too.
 
     VMO share (``overrides.loads.quadriceps_share.VMO``, 0 <= share < 1,
     default 0): the bundled specimens' quadriceps tendon has only RF and VI
@@ -713,6 +720,13 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
         _settle_ok(r, f"pf_squat at {f_deg:g} deg")
         o = model.outputs()
         pf, tf = o["patellofemoral"], o["tibiofemoral"]
+        off = math.degrees(float(tf.flexion_rad[0])) - float(f_deg)
+        if abs(off) > SQUAT_FLEXION_TOL_DEG:
+            raise TrialError("diverged", f"pf_squat at {f_deg:g} deg: the knee settled at "
+                                         f"{math.degrees(float(tf.flexion_rad[0])):.1f} deg flexion; the "
+                                         f"flexion hold (at most {model.options.hold_moment_limit_n_m:g} N m, "
+                                         f"model_options.hold_moment_limit_n_m) did not hold it against the "
+                                         f"quadriceps and compression loads")
         cols["pf_flexion_rad"][i] = pf.flexion_rad[0]
         cols["pf_tilt_lateral_rad"][i] = pf.tilt_lateral_rad[0]
         cols["pf_spin_lateral_rad"][i] = pf.spin_lateral_rad[0]
