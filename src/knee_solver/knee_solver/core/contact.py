@@ -282,8 +282,7 @@ class ContactModel:
         blocks, block_shape = [], []
         for g in self.grids:
             if self.interpolation == "cubic":
-                b = g.screen_blocks_m if g.screen_blocks_m is not None else \
-                    sdf.cubic_screen_blocks_m(g.values_m, g.spacing_m)
+                b = _grid_screen_blocks_m(g)
             else:
                 b = np.zeros(tuple((n - 2) // sdf.SCREEN_BLOCK_CELLS + 1 for n in g.shape))
             blocks.append(np.asarray(b, dtype=np.float64).reshape(-1))
@@ -765,11 +764,16 @@ def build_contact_model_from_meshes(
     )
 
 
-def _grid_screen_m(grid: sdf.SignedDistanceGrid) -> float:
-    """The tricubic kernel's largest trilinear pre-screen for ``grid`` (measured now if the grid lacks it)."""
+def _grid_screen_blocks_m(grid: sdf.SignedDistanceGrid) -> np.ndarray:
+    """The tricubic kernel's per-block trilinear pre-screens for ``grid`` (measured now if the grid lacks them)."""
     if grid.screen_blocks_m is not None:
-        return grid.screen_m
-    return float(np.max(sdf.cubic_screen_blocks_m(grid.values_m, grid.spacing_m)))
+        return grid.screen_blocks_m
+    return sdf.cubic_screen_blocks_m(grid.values_m, grid.spacing_m)
+
+
+def _grid_screen_m(grid: sdf.SignedDistanceGrid) -> float:
+    """The tricubic kernel's largest trilinear pre-screen for ``grid``."""
+    return float(np.max(_grid_screen_blocks_m(grid)))
 
 
 def build_contact_model(
