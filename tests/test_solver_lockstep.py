@@ -14,8 +14,15 @@ CONTROLLERS = ("hip_is", "quadriceps", "ankle_flexion", "ankle_ie", "ankle_ml")
 MODEL_BUILD_TIMEOUT_S = 600.0  # first build compiles numba kernels and the contact SDF (cached afterwards)
 
 
+#: Wall-time watchdog of these runs. Once in CI (2 cores, loaded), a live controller's answer
+#: to the tick at which another was SIGKILLed came more than 1 s late, so the watchdog named
+#: both; 2 s keeps the test about the killed one while still timing out quickly.
+WATCHDOG_TIMEOUT_S = 2.0
+
+
 def start_rig(launch, *extra):
-    solver = launch("knee_solver", "solver_node", "--ros-args", "-p", "watchdog_timeout_s:=1.0", *extra)
+    solver = launch("knee_solver", "solver_node", "--ros-args", "-p", f"watchdog_timeout_s:={WATCHDOG_TIMEOUT_S}",
+                    *extra)
     solver.wait_for_output("loaded", timeout_s=MODEL_BUILD_TIMEOUT_S)
     controllers = {c: launch("kks_rig", f"{c}_controller") for c in CONTROLLERS}
     for c, proc in controllers.items():

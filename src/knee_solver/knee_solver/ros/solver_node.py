@@ -372,12 +372,16 @@ class SolverNode(Node):
     def watchdog_timer_callback(self) -> None:
         now = time.monotonic()
         if self.config.mode == "lockstep" and self.run_state == RigState.RUN_RUNNING:
-            for channel in self.book.overdue(now):
-                name = self.book.controllers.get(channel, "?")
-                self._fault(channel, ActuatorState.FAULT_WATCHDOG,
-                            f"controller {name} ({channel}) stopped answering: no command for tick {self.tick} "
-                            f"within {self.config.watchdog_timeout_s:.2f} s")
-                self.book.unregister(channel)
+            overdue = self.book.overdue(now)
+            if overdue:
+                # One fault names every controller that missed the tick, so a second one that
+                # was late at the same moment is not mistaken for the cause (or hidden by it).
+                names = ", ".join(f"{self.book.controllers.get(c, '?')} ({c})" for c in overdue)
+                reason = (f"controller{'s' if len(overdue) > 1 else ''} {names} stopped answering: "
+                          f"no command for tick {self.tick} within {self.config.watchdog_timeout_s:.2f} s")
+                for channel in overdue:
+                    self._fault(channel, ActuatorState.FAULT_WATCHDOG, reason)
+                    self.book.unregister(channel)
         # Re-send the current tick while waiting, for controllers that joined after it went out.
         if self.run_state != RigState.RUN_RUNNING or not self.book.complete():
             if now - self.last_republish > 0.1:
