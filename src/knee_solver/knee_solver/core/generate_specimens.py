@@ -333,13 +333,16 @@ def _implant_specimen(dims: KneeDimensions, name: str) -> tuple[dict, _Build]:
                               wrap=["femur_medial_condyle"], via_nodes=2))
     ligs.append(_ligament(build, "PFL", "PFL", "femur", _opensim(0.0014, -0.0045, 0.0349),
                           "tibia", _opensim(-0.0224, -0.0404, 0.0370), k=3000.0, eps_r=-0.01))
-    # ALC: A3 silent; A2 lateral capsule 2500 / 0.064. Anterior of the LCL origin to
-    # the anterolateral tibial rim. Reference strain 0 (just taut at the reference
-    # pose) rather than A2's 0.064: its origin sits ~12 mm anterior of the flexion
-    # axis, so it tightens with flexion, and pre-strained it held the unloaded knee
-    # near extension, where the mounted ps_tka buckled into hyperextension under the
-    # deep knee bend's hip preload; the ligament's stiffness stays A2's.
-    ligs.append(_ligament(build, "ALC", "ALC", "femur", [0.012, -0.036, 0.0],
+    # ALC: A3 silent; A2 lateral capsule 2500 / 0.064. From the lateral epicondyle on
+    # the flexion axis, 1.2 mm anterior and 4.7 mm distal of the LCL origin (the
+    # anterolateral ligament's origin "slightly anterior" to the LCL's, Claes et al.
+    # 2013), to the anterolateral tibial rim. An origin 12 mm anterior of the axis
+    # (before) stretched it to 87 % strain (2.1 kN) by 90 deg of the chapter 5 squat,
+    # lifting off the medial condyle from 30 deg of the deep knee bend on. Reference
+    # strain 0 (just taut at the reference pose) rather than A2's 0.064, as chosen
+    # for that origin, whose pre-strain held the unloaded knee near extension; the
+    # stiffness stays A2's.
+    ligs.append(_ligament(build, "ALC", "ALC", "femur", [0.0, -0.036, 0.0],
                           "tibia", [0.012, -0.031, j - 0.014], k=2500.0, eps_r=0.0,
                           fibres=3, spread_m=0.004))
     # Posterior capsule: A3 pCAP 4000 / 0.08 split medial/lateral, wrapping the
