@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 17010000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 9206
+  message_count: 9032
   topics_with_message_count:
   - topic_metadata:
       name: /clock
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 3765
+    message_count: 3666
   - topic_metadata:
       name: /kks/rig_state
       type: knee_msgs/msg/RigState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_c5e4b47d1b68a7a58447e047df9ce7ec65bb8745135d09e95fa0e0079c21eef9
-    message_count: 3764
+    message_count: 3665
   - topic_metadata:
       name: /optotrak/kinematics
       type: knee_msgs/msg/KneeKinematics
@@ -72,7 +72,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_8a8d710fb7cc05f33bf2797047bb29cac3d69fac42dafa96c0446e022aad2a59
-    message_count: 1677
+    message_count: 1701
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -83,10 +83,10 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 17010000000
-    message_count: 9206
+    message_count: 9032
   custom_data:
     kneesim.run_id: cr_tka_gait
     kneesim.activity: gait
     kneesim.seed: '102'
-    kneesim.software_revision: c8502f2325e2-dirty
+    kneesim.software_revision: 5afb25499d28
   ros_distro: jazzy

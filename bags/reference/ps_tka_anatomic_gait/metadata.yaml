@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 17000000000
+    nanoseconds: 17015000000
   starting_time:
-    nanoseconds_since_epoch: 5000000
-  message_count: 9112
+    nanoseconds_since_epoch: 0
+  message_count: 9115
   topics_with_message_count:
   - topic_metadata:
       name: /optotrak/kinematics
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_8a8d710fb7cc05f33bf2797047bb29cac3d69fac42dafa96c0446e022aad2a59
-    message_count: 1700
+    message_count: 1701
   - topic_metadata:
       name: /clock
       type: rosgraph_msgs/msg/Clock
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 3706
+    message_count: 3707
   - topic_metadata:
       name: /kks/rig_state
       type: knee_msgs/msg/RigState
@@ -72,7 +72,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_c5e4b47d1b68a7a58447e047df9ce7ec65bb8745135d09e95fa0e0079c21eef9
-    message_count: 3706
+    message_count: 3707
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -80,13 +80,13 @@ rosbag2_bagfile_information:
   files:
   - path: ps_tka_anatomic_gait_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 5000000
+      nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 17000000000
-    message_count: 9112
+      nanoseconds: 17015000000
+    message_count: 9115
   custom_data:
     kneesim.run_id: ps_tka_anatomic_gait
     kneesim.activity: gait
     kneesim.seed: '104'
-    kneesim.software_revision: 3a5a4137ccbd
+    kneesim.software_revision: 5afb25499d28
   ros_distro: jazzy
