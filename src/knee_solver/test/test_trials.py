@@ -268,14 +268,48 @@ def test_box_edge_is_the_front_of_the_ps_box_and_moves_with_the_femoral_componen
 
 
 def test_pf_squat_fails_a_step_the_flexion_hold_cannot_hold():
-    """The bundled ch. 5 loads (2000 N quadriceps, 720 N compression) against the default 50 N m
-    flexion hold: at 30 deg the quadriceps' extension moment exceeds the hold, the knee folds into
-    hyperextension (measured: -131 deg, where every step of the sweep then settled and the trial
-    reported 'ok' with the patella fixed at 5 deg of flexion), and the trial now fails naming the
-    settled flexion and the hold limit."""
-    o = TrialRunner().run(parse_request(specimen="ps_tka", protocol={"type": "pf_squat", "flexion_deg": [30.0],
-                                                                        "quadriceps_n": 2000.0,
-                                                                        "compression_n": 720.0},
-                                        outputs=["pf_flexion_rad"]))
+    """The chapter 5 loads (2000 N quadriceps, 720 N compression) against the laxity tests' gentle
+    flexion hold (50 N m, the general default): at 30 deg the quadriceps' extension moment exceeds
+    the hold, the knee folds into hyperextension (measured: -131 deg, where every step of the sweep
+    then settled and the trial reported 'ok' with the patella fixed at 5 deg of flexion), and the
+    trial fails naming the settled flexion and the hold limit."""
+    o = TrialRunner().run(parse_request(specimen="ps_tka", protocol={
+        "type": "pf_squat", "flexion_deg": [30.0], "quadriceps_n": 2000.0, "compression_n": 720.0,
+        "internal_rotation": "free", "settle": {"method": "relaxation"},
+        "model_options": {"hold_stiffness_n_m_per_rad": 2000.0, "hold_damping_n_m_s_per_rad": 2.0,
+                          "hold_moment_limit_n_m": 50.0}}, outputs=["pf_flexion_rad"]))
     assert o.status == "diverged", (o.status, o.message)
     assert "pf_squat at 30 deg" in o.message and "hold_moment_limit_n_m" in o.message
+
+
+def test_pf_squat_with_the_chapter5_loads_holds_the_prescribed_tibiofemoral_flexion_and_rotation():
+    """ps_tka squatted to 120 deg under the chapter 5 loads with the protocol's defaults (stiff
+    flexion hold, I-E rotation held, Newton settles): every step settles; tibiofemoral flexion is
+    within 0.5 deg of the held angle; the patella flexes monotonically at a fraction of the knee's
+    flexion (the seed's figure 5.3: about 0.6-0.7) and stays in the trochlea (tilt within 15 deg;
+    with the I-E rotation free the tibia rotates externally and the patella dislocates, tilt
+    about -55 deg, by 90 deg)."""
+    flex = [0.0, 20.0, 40.0, 60.0, 80.0, 100.0, 120.0]
+    o = TrialRunner().run(parse_request(specimen="ps_tka", protocol={
+        "type": "pf_squat", "flexion_deg": flex, "quadriceps_n": 2000.0, "compression_n": 720.0},
+        outputs=["tf_flexion_rad", "pf_flexion_rad", "pf_tilt_lateral_rad"]))
+    assert o.status == "ok", o.message
+    out = o.as_dict()
+    tf, pf, tilt = (np.degrees(out[k]) for k in ("tf_flexion_rad", "pf_flexion_rad", "pf_tilt_lateral_rad"))
+    np.testing.assert_allclose(tf, flex, atol=0.5)
+    assert np.all(np.diff(pf) > 0.0), pf
+    ratio = pf[1:] / tf[1:]
+    assert np.all((ratio > 0.45) & (ratio < 0.9)), ratio
+    assert np.all(np.abs(tilt) < 15.0), tilt
+
+
+@pytest.mark.parametrize("protocol, field", [
+    ({"internal_rotation": "locked"}, "protocol.internal_rotation: 'locked' not one of ['held', 'free']"),
+    ({"settle": {"method": "gauss"}}, "protocol.settle.method: 'gauss' not one of"),
+    ({"settle": {"stall_increments": 2.5}}, "protocol.settle.stall_increments: must be an integer"),
+    ({"settle": {"force_tol_n": -1.0}}, "protocol.settle.force_tol_n: must be positive"),
+    ({"settle": {"tolerance": 1.0}}, "protocol.settle: must map some of"),
+])
+def test_pf_squat_protocol_errors_name_the_field(protocol, field):
+    o = run({"type": "pf_squat", "flexion_deg": [0.0], **protocol}, {}, specimen="ps_tka")
+    assert o.status == "bad_input" and field in o.message, o.message

@@ -427,16 +427,35 @@ def _positive_list(proto: Mapping, key: str, default: Sequence[float]) -> np.nda
     return np.array([_number(e, f"protocol.{key}") for e in v], dtype=np.float64)
 
 
-_SETTLE_KEYS = ("force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j", "max_iterations")
+#: settle keys of a solver protocol -> (KneeModel.settle keyword, kind)
+_SETTLE_KEYS = {"force_tol_n": "number", "moment_tol_nm": "number", "kinetic_energy_tol_j": "number",
+                "max_iterations": "integer", "check_every": "integer", "stall_increments": "integer",
+                "method": "method", "newton_approach_force_n": "number", "newton_approach_moment_nm": "number"}
 
 
-def _settle_kwargs(proto: Mapping) -> dict:
+def _settle_kwargs(proto: Mapping, defaults: Mapping[str, Any] | None = None) -> dict:
+    """``KneeModel.settle`` keywords from ``protocol.settle``, over ``defaults``."""
+    from .protocols import SETTLE_METHODS
+
     s = proto.get("settle", {}) or {}
     if not isinstance(s, Mapping) or set(s) - set(_SETTLE_KEYS):
         raise _bad(f"protocol.settle: must map some of {list(_SETTLE_KEYS)}")
-    out = {}
+    out = dict(defaults or {})
     for k, v in s.items():
-        out[k] = int(_number(v, f"protocol.settle.{k}")) if k == "max_iterations" else _number(v, f"protocol.settle.{k}")
+        field = f"protocol.settle.{k}"
+        if _SETTLE_KEYS[k] == "method":
+            if v not in SETTLE_METHODS:
+                raise _bad(f"{field}: {v!r} not one of {list(SETTLE_METHODS)}")
+            out[k] = v
+            continue
+        x = _number(v, field)
+        if not x > 0.0:
+            raise _bad(f"{field}: must be positive, got {x}")
+        if _SETTLE_KEYS[k] == "integer":
+            if int(x) != x:
+                raise _bad(f"{field}: must be an integer, got {x}")
+            x = int(x)
+        out[k] = x
     return out
 
 
@@ -504,6 +523,24 @@ BOX_STRIP_HALF_WIDTH_M = 0.006
 BOX_EDGE_DEPTH_M = 0.001
 #: largest difference (deg) between the settled and the held knee flexion a pf_squat step accepts
 SQUAT_FLEXION_TOL_DEG = 2.0
+#: pf_squat's flexion hold (``ModelOptions.hold_*``; the protocol's ``model_options`` override them): a
+#: servo stiff enough to prescribe flexion under the chapter 5 loads (0.1 deg per 70 N m) whose limit
+#: no squat load reaches. The general default (2000 N m/rad, 50 N m) is the laxity tests' gentle hold,
+#: which the 2000 N quadriceps overpowers at 30 deg.
+SQUAT_MODEL_OPTIONS = {"hold_stiffness_n_m_per_rad": 40000.0, "hold_damping_n_m_s_per_rad": 40.0,
+                       "hold_moment_limit_n_m": 5000.0}
+#: pf_squat's settle (``protocol.settle`` overrides): Newton once relaxation has brought the residual
+#: under 50 N / 5 N m. Under 2000 N of quadriceps load relaxation creeps from there to the
+#: default 5 N approach for up to its whole budget (about 20 s a step, measured), Newton
+#: converges in 2-4 iterations. A relaxation that stalls for 10 000 increments gives up (a
+#: moved-component ps_tka_anatomic squat: 99 s without, 11 s with, same outputs).
+SQUAT_SETTLE = {"method": "newton", "newton_approach_force_n": 50.0, "newton_approach_moment_nm": 5.0,
+                "stall_increments": 10000}
+#: a pf_squat step that does not settle is retried from the previous step's state in this many
+#: equal sub-steps of flexion
+SQUAT_RETRY_SUBSTEPS = 4
+#: pf_squat ``internal_rotation`` values
+SQUAT_ROTATION = ("held", "free")
 #: default VMO line of action: 50 deg medial of the femoral long axis in the frontal plane (the
 #: oblique fibres' 50-55 deg of Lieb & Perry 1968), no sagittal inclination
 VMO_MEDIAL_DEFAULT_RAD = math.radians(50.0)
@@ -619,22 +656,34 @@ def _sweep_measure(angles_rad: np.ndarray, mask: np.ndarray) -> float:
 
 @_register("pf_squat", needs_model=True,
            keys=("flexion_deg", "quadriceps_n", "compression_n", "settle", "model_options", "vmo",
-                 "tendon_contact_tol_m"))
+                 "tendon_contact_tol_m", "internal_rotation"))
 def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """Quasi-static squat (ch. 5, 8): ``{type: pf_squat, flexion_deg: [0, 10, ..., 120],
     quadriceps_n: 2000, compression_n: 720, vmo: {medial_deg: 50, posterior_deg: 0},
-    tendon_contact_tol_m: 0.0005}``.
+    tendon_contact_tol_m: 0.0005, internal_rotation: held}``.
 
-    At each flexion angle (in order, each settle starting from the previous
-    one) the knee is settled with flexion held, the quadriceps channel and
-    the hip sled in load mode (the sled carrying the tibiofemoral
-    compression, its link weight compensated as in the laxity protocols) and
-    every other rig channel free, so the knee keeps six degrees of freedom.
-    A step whose settled knee flexion is more than ``SQUAT_FLEXION_TOL_DEG``
-    from the held angle fails the trial (``diverged``): the hold is a servo
-    whose moment saturates (``ModelOptions.hold_moment_limit_n_m``), and a
-    quadriceps load it cannot resist folds the knee into hyperextension,
-    where every later step would settle too.
+    The seed's squat prescribes the tibiofemoral kinematics and leaves the
+    patella free; here, at each flexion angle (in order, each settle starting
+    from the previous one) the knee is settled with flexion held by a stiff
+    servo (``SQUAT_MODEL_OPTIONS``), the quadriceps channel and the hip sled
+    in load mode (the sled carrying the tibiofemoral compression, its link
+    weight compensated as in the laxity protocols) and, with
+    ``internal_rotation: held`` (default), the ankle I-E channel fixed where
+    the knee was mounted, so the tibiofemoral I-E rotation stays at its
+    extension value (zero on the bundled specimens) as prescribed kinematics
+    would hold it; the other rig channels are free. ``internal_rotation:
+    free`` frees the ankle I-E channel too, leaving the knee five free
+    degrees of freedom; on ps_tka under the chapter 5 loads its tibia then
+    rotates 11 deg externally by 80 deg of flexion and the patella
+    dislocates laterally (tilt -55 deg) by 90 deg (measured).
+    The settles use ``SQUAT_SETTLE`` unless ``settle`` says otherwise; a step
+    that does not settle is tried once more from the previous step's state
+    in ``SQUAT_RETRY_SUBSTEPS`` sub-steps, and fails the trial
+    (``diverged``) if it still does not. A step whose settled knee flexion is
+    more than ``SQUAT_FLEXION_TOL_DEG`` from the held angle fails the trial
+    too: the hold's moment saturates (``model_options.hold_moment_limit_n_m``),
+    and a load it cannot resist folds the knee into hyperextension, where
+    every later step would settle too.
 
     VMO share (``overrides.loads.quadriceps_share.VMO``, 0 <= share < 1,
     default 0): the bundled specimens' quadriceps tendon has only RF and VI
@@ -667,7 +716,7 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """
     from . import rig as rg
     from .model import BodyLoad
-    from .protocols import hip_command_n
+    from .protocols import _Snapshot, hip_command_n  # the laxity tests' whole-model state snapshot
 
     _check_keys(proto, "pf_squat")
     flex = _positive_list(proto, "flexion_deg", list(range(0, 121, 10)))
@@ -690,9 +739,15 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     share = _number(shares.get("VMO", 0.0), "overrides_yaml.loads.quadriceps_share.VMO")
     if not 0.0 <= share < 1.0:
         raise _bad(f"overrides_yaml.loads.quadriceps_share.VMO: must be in [0, 1), got {share}")
-    kw = _settle_kwargs(proto)
+    rotation = proto.get("internal_rotation", "held")
+    if rotation not in SQUAT_ROTATION:
+        raise _bad(f"protocol.internal_rotation: {rotation!r} not one of {list(SQUAT_ROTATION)}")
+    kw = _settle_kwargs(proto, SQUAT_SETTLE)
+    options = proto.get("model_options") or {}
+    if not isinstance(options, Mapping):
+        raise _bad("protocol.model_options: must be a mapping of ModelOptions fields")
 
-    model = ctx.model(proto.get("model_options"))
+    model = ctx.model({**SQUAT_MODEL_OPTIONS, **options})
     frames = model.frames
     s = 1.0 if model.side == "right" else -1.0
     Af = np.asarray(frames.T_femur_anat)[:3, :3]
@@ -708,16 +763,30 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     tcols = {(b, k): np.empty(flex.size) for b in tendons for k in ("box", "clear")}
     modes = {c: "free" for c in rg.CHANNELS}
     modes["hip_is"] = modes["quadriceps"] = "load"
+    if rotation == "held":
+        modes["ankle_ie"] = "fixed"
     hip = hip_command_n(model, comp)
-    for i, f_deg in enumerate(flex):
-        ctx.check()
+
+    def settle_at(f_rad: float):
         R, _, _, _ = model.body_states()
         body_loads = []
         if share > 0.0:
             body_loads.append(BodyLoad("patella", force_n=share * quad * (R[0] @ u_vmo_femur), point_m=vmo_point))
-        r = model.settle(hold_flexion_rad=math.radians(float(f_deg)), modes=modes,
-                         loads={"hip_is": hip, "quadriceps": (1.0 - share) * quad}, body_loads=body_loads, **kw)
+        return model.settle(hold_flexion_rad=f_rad, modes=modes,
+                            loads={"hip_is": hip, "quadriceps": (1.0 - share) * quad}, body_loads=body_loads, **kw)
+
+    previous_rad = float(model.tibiofemoral().flexion_rad[0])
+    for i, f_deg in enumerate(flex):
+        ctx.check()
+        target_rad = math.radians(float(f_deg))
+        before = _Snapshot(model)
+        r = settle_at(target_rad)
+        if not r.converged:
+            before.restore(model)
+            for k in range(1, SQUAT_RETRY_SUBSTEPS + 1):
+                r = settle_at(previous_rad + (target_rad - previous_rad) * k / SQUAT_RETRY_SUBSTEPS)
         _settle_ok(r, f"pf_squat at {f_deg:g} deg")
+        previous_rad = target_rad
         o = model.outputs()
         pf, tf = o["patellofemoral"], o["tibiofemoral"]
         off = math.degrees(float(tf.flexion_rad[0])) - float(f_deg)
