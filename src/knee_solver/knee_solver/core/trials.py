@@ -539,6 +539,11 @@ SQUAT_SETTLE = {"method": "newton", "newton_approach_force_n": 50.0, "newton_app
 #: a pf_squat step that does not settle is retried from the previous step's state in this many
 #: equal sub-steps of flexion
 SQUAT_RETRY_SUBSTEPS = 4
+#: largest flexion change (deg) of one pf_squat settle: wider gaps between the requested angles
+#: are crossed in equal intermediate settles (not reported). Measured on ps_tka under the
+#: chapter 5 loads: from 60 straight to 90 deg the patella dislocated (tilt -95 deg); in
+#: 10 deg steps it stays at -8 deg.
+SQUAT_MAX_STEP_DEG = 10.0
 #: pf_squat ``internal_rotation`` values
 SQUAT_ROTATION = ("held", "free")
 #: default VMO line of action: 50 deg medial of the femoral long axis in the frontal plane (the
@@ -676,10 +681,12 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     degrees of freedom; on ps_tka under the chapter 5 loads its tibia then
     rotates 11 deg externally by 80 deg of flexion and the patella
     dislocates laterally (tilt -55 deg) by 90 deg (measured).
-    The settles use ``SQUAT_SETTLE`` unless ``settle`` says otherwise; a step
-    that does not settle is tried once more from the previous step's state
-    in ``SQUAT_RETRY_SUBSTEPS`` sub-steps, and fails the trial
-    (``diverged``) if it still does not. A step whose settled knee flexion is
+    The settles use ``SQUAT_SETTLE`` unless ``settle`` says otherwise; the
+    knee moves at most ``SQUAT_MAX_STEP_DEG`` per settle (wider gaps between
+    the requested angles get intermediate settles); a settle that does not
+    converge is tried once more from the previous one's state in
+    ``SQUAT_RETRY_SUBSTEPS`` sub-steps, and fails the trial (``diverged``)
+    if it still does not. A step whose settled knee flexion is
     more than ``SQUAT_FLEXION_TOL_DEG`` from the held angle fails the trial
     too: the hold's moment saturates (``model_options.hold_moment_limit_n_m``),
     and a load it cannot resist folds the knee into hyperextension, where
@@ -779,13 +786,18 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     for i, f_deg in enumerate(flex):
         ctx.check()
         target_rad = math.radians(float(f_deg))
-        before = _Snapshot(model)
-        r = settle_at(target_rad)
-        if not r.converged:
-            before.restore(model)
-            for k in range(1, SQUAT_RETRY_SUBSTEPS + 1):
-                r = settle_at(previous_rad + (target_rad - previous_rad) * k / SQUAT_RETRY_SUBSTEPS)
-        _settle_ok(r, f"pf_squat at {f_deg:g} deg")
+        n_steps = max(1, math.ceil(abs(target_rad - previous_rad) / math.radians(SQUAT_MAX_STEP_DEG) - 1e-9))
+        for j in range(1, n_steps + 1):
+            step_rad = previous_rad + (target_rad - previous_rad) * j / n_steps
+            before = _Snapshot(model)
+            r = settle_at(step_rad)
+            if not r.converged:
+                before.restore(model)
+                start_rad = previous_rad + (target_rad - previous_rad) * (j - 1) / n_steps
+                for k in range(1, SQUAT_RETRY_SUBSTEPS + 1):
+                    r = settle_at(start_rad + (step_rad - start_rad) * k / SQUAT_RETRY_SUBSTEPS)
+            _settle_ok(r, f"pf_squat at {f_deg:g} deg" if j == n_steps
+                       else f"pf_squat on the way to {f_deg:g} deg, at {math.degrees(step_rad):.3g} deg")
         previous_rad = target_rad
         o = model.outputs()
         pf, tf = o["patellofemoral"], o["tibiofemoral"]
