@@ -18,7 +18,7 @@ from calibration.core.cost import evaluate_curves
 from calibration.core.curves import Curve, write_curves_csv
 from calibration.core.study import load_study, resolve_specimen, run_calibration
 
-pytestmark = [pytest.mark.slow]  # about 40 model evaluations
+pytestmark = [pytest.mark.slow]  # about 50 model evaluations
 
 TRUE = {"ligaments.sMCL.linear_stiffness_n_per_strain": 3080.0, "ligaments.LCL.reference_strain": 0.08}
 NOISE_RAD = math.radians(0.2)
@@ -34,7 +34,7 @@ def test_calibration_recovers_a_known_specimens_envelope(tmp_path):
                        "norm": "sum_abs"},
               "representation": {"I": "spring"},
               "annealing": {"seed": 11, "phases": [{"name": "I", "T0": 0.02, "rt": 0.5, "ns": 2, "nt": 2,
-                                                     "neps": 2, "eps": 1e-3, "max_evals": 40}],
+                                                     "neps": 2, "eps": 1e-3, "max_evals": 60}],
                             "variables": [
                                 {"name": "ligaments.sMCL.linear_stiffness_n_per_strain", "initial": 2200.0, "lower": 880.0, "upper": 3520.0,
                                  "phases": ["I"]},
@@ -50,5 +50,6 @@ def test_calibration_recovers_a_known_specimens_envelope(tmp_path):
     result, summary = run_calibration(study, tmp_path / "experiment.csv", tmp_path / "out", workers=2, outputs=False)
     assert summary["rms_after_deg"] < 1.0
     assert summary["rms_after_deg"] < summary["rms_before_deg"]
-    # the annealer stops at its NEPS criterion or at the 40-evaluation budget, whichever comes first
-    assert 0 < result.nfev <= 40 and result.success
+    # the annealer stops at its NEPS criterion within the 60-evaluation budget (measured: 49
+    # evaluations, RMS 2.01 -> 0.22 deg)
+    assert 0 < result.nfev <= 60 and result.success

@@ -261,23 +261,24 @@ def test_staged_approach_keeps_the_natural_patella_on_the_femur_at_90_deg():
 
 
 @pytest.mark.slow
-def test_calibration_cost_protocol_converges_at_30_and_90_deg_on_ps_tka(ps_tka):
-    """The calibration cost's I-E test (tka_calibration_ie.yaml: 5 to 10 N m both ways) with Newton
-    settles at 30 and 90 deg: the unloaded settle (the 0 entry) and all 12 load steps converge at
-    both angles. With a fixed trilinear pre-screen of 0.04 spacings the contact kernel skipped
+def test_calibration_cost_protocol_converges_at_30_60_and_90_deg_on_ps_tka(ps_tka):
+    """The calibration cost's I-E test (tka_calibration_ie.yaml: 5 to 10 N m both ways, Newton)
+    settles at 30, 60 and 90 deg: the unloaded settle (the 0 entry) and all 12 load steps converge
+    at each angle. With a fixed trilinear pre-screen of 0.04 spacings the contact kernel skipped
     samples in contact at the femoral component's rims until they crossed it, the force jumped by
     about 7 N, and the unloaded settle plus one step at 30 deg and two steps at 90 deg limit-cycled
-    instead of converging (relaxation at 40 000 increments, residual tens of N)."""
+    instead of converging (relaxation at 40 000 increments, residual tens of N). With the ALC
+    origin 12 mm anterior of the flexion axis the 9 and 10 N m external steps at 60 deg did not
+    settle either (medial condyle lifted off)."""
     from knee_solver.core.model import ModelOptions
 
     base = P.load_protocol(PROTOCOLS / "tka_calibration_ie.yaml").to_dict()
     loads = sorted(base["tests"][0]["loads"] + [0.0])
-    prot = P.parse_protocol({**base, "flexion_rad": [math.radians(30.0), math.radians(90.0)],
-                             "settle": {**base["settle"], "method": "newton"},
-                             "tests": [{**base["tests"][0], "loads": loads}]})
+    assert base["settle"]["method"] == "newton"
+    prot = P.parse_protocol({**base, "tests": [{**base["tests"][0], "loads": loads}]})
     model = P.build_laxity_model(ps_tka, prot, options=ModelOptions(ligament_representation="spring"))
     curves = P.run_laxity(model, prot)
-    assert len(curves) == 2
+    assert len(curves) == 3
     for c in curves:
         assert c.converged.all(), (math.degrees(c.flexion_rad), c.loads[~c.converged])
         assert np.all(np.diff(c.response) > 0.0), np.degrees(c.response)   # rotation grows with the torque

@@ -3,18 +3,21 @@
 # steps (the part of tka_envelope.yaml the cost compares). Each direction
 # starts from the settled unloaded state and jumps to 5 N m, then ramps.
 # Boundary conditions as in tka_envelope.yaml. SI units.
-# stall_increments: on ps_tka, the 9 and 10 N m external-torque steps at 60 deg
-# limit-cycle (medial condyle lifted off, the post on one coarse sample) and never
-# settle; a relaxation whose residual has not fallen by 10 % in 10 000 increments
-# stops there instead of running its 40 000. No converging relaxation of this
-# protocol on ps_tka was stopped by it (bench_calibration.py --laxity-only).
+# settle: Newton from near equilibrium (KneeModel.settle(method='newton')): on
+# ps_tka 7.8 s per evaluation of the three angles against 15.6 s by relaxation
+# alone, the rotations within 0.072 deg of each other (bench_calibration.py
+# --laxity-only, one run, both side by side). stall_increments: a relaxation whose
+# residual has not fallen by 10 % in 10 000 increments stops there instead of
+# running its 40 000; it was set when the 9 and 10 N m external-torque steps at
+# 60 deg limit-cycled with the medial condyle lifted off (ALC origin 12 mm
+# anterior of the flexion axis); with the ALC on the axis every step settles.
 format: kneesim-laxity/1
 name: tka_calibration_ie
 description: I-E torque 5-10 N m (both directions) at 30, 60, 90 deg; the dual-phase calibration cost
 flexion_deg: [30.0, 60.0, 90.0]
 compression_n: 50.0
 gravity: false
-settle: {stall_increments: 10000}
+settle: {method: newton, stall_increments: 10000}
 tests:
   - name: ie_torque
     load_kind: ie_torque
