@@ -533,9 +533,13 @@ SQUAT_MODEL_OPTIONS = {"hold_stiffness_n_m_per_rad": 40000.0, "hold_damping_n_m_
 #: under 50 N / 5 N m. Under 2000 N of quadriceps load relaxation creeps from there to the
 #: default 5 N approach for up to its whole budget (about 20 s a step, measured), Newton
 #: converges in 2-4 iterations. A relaxation that stalls for 10 000 increments gives up (a
-#: moved-component ps_tka_anatomic squat: 99 s without, 11 s with, same outputs).
+#: moved-component ps_tka_anatomic squat: 99 s without, 11 s with, same outputs). Tolerances
+#: 0.5 N / 0.05 N m, 2.5e-4 of the 2000 N load (the settle default, 0.05 N / 0.005 N m, is
+#: made for laxity loads of 5-134 N): at the default, 20 of the 200 trials of the chapter 5
+#: study did not settle at some angle from 80 deg on (residuals of 1-117 N limit-cycling);
+#: 11 of those 20 settle at these.
 SQUAT_SETTLE = {"method": "newton", "newton_approach_force_n": 50.0, "newton_approach_moment_nm": 5.0,
-                "stall_increments": 10000}
+                "stall_increments": 10000, "force_tol_n": 0.5, "moment_tol_nm": 0.05}
 #: a pf_squat step that does not settle is retried from the previous step's state in this many
 #: equal sub-steps of flexion
 SQUAT_RETRY_SUBSTEPS = 4
