@@ -288,7 +288,7 @@ def test_pf_squat_with_the_chapter5_loads_holds_the_prescribed_tibiofemoral_flex
     within 0.5 deg of the held angle; the patella flexes monotonically at a fraction of the knee's
     flexion (the seed's figure 5.3: about 0.6-0.7) and stays in the trochlea (tilt within 15 deg;
     with the I-E rotation free the tibia rotates externally and the patella dislocates, tilt
-    about -55 deg, by 90 deg). The requested angles are 30 deg apart, crossed in 10 deg settles
+    about -57 deg, by 90 deg). The requested angles are 30 deg apart, crossed in 10 deg settles
     (SQUAT_MAX_STEP_DEG): settled from 60 straight to 90 deg the patella dislocated, tilt -95 deg."""
     flex = [0.0, 30.0, 60.0, 90.0, 120.0]
     o = TrialRunner().run(parse_request(specimen="ps_tka", protocol={

@@ -427,7 +427,7 @@ def _positive_list(proto: Mapping, key: str, default: Sequence[float]) -> np.nda
     return np.array([_number(e, f"protocol.{key}") for e in v], dtype=np.float64)
 
 
-#: settle keys of a solver protocol -> (KneeModel.settle keyword, kind)
+#: settle keys of a solver protocol (``KneeModel.settle`` keywords) -> the kind of value each takes
 _SETTLE_KEYS = {"force_tol_n": "number", "moment_tol_nm": "number", "kinetic_energy_tol_j": "number",
                 "max_iterations": "integer", "check_every": "integer", "stall_increments": "integer",
                 "method": "method", "newton_approach_force_n": "number", "newton_approach_moment_nm": "number"}
@@ -683,8 +683,9 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     would hold it; the other rig channels are free. ``internal_rotation:
     free`` frees the ankle I-E channel too, leaving the knee five free
     degrees of freedom; on ps_tka under the chapter 5 loads its tibia then
-    rotates 11 deg externally by 80 deg of flexion and the patella
-    dislocates laterally (tilt -55 deg) by 90 deg (measured).
+    rotates from 8 deg internal at 30 deg of flexion to 6 deg external at 80
+    deg, and by 90 deg the patella has dislocated laterally (tilt -57 deg,
+    the settle unconverged; measured).
     The settles use ``SQUAT_SETTLE`` unless ``settle`` says otherwise; the
     knee moves at most ``SQUAT_MAX_STEP_DEG`` per settle (wider gaps between
     the requested angles get intermediate settles); a settle that does not
