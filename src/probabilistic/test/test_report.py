@@ -96,3 +96,34 @@ def test_a_resumed_study_keeps_the_runs_before_it_in_its_provenance(tmp_path):
     assert second["runs"][0]["wall_time_s"] == first["wall_time_s"]
     assert second["wall_time_s"] == second["runs"][1]["wall_time_s"]
     assert second["total_wall_time_s"] == pytest.approx(first["wall_time_s"] + second["wall_time_s"])
+
+
+def test_provenance_names_the_revision_the_run_started_with(tmp_path, monkeypatch):
+    """A commit made while a study runs is not the code it ran: the revision is taken at the start
+    (the chapter 5 run started at 6d1a18d was labelled 660b88f, a commit made during it)."""
+    import json
+
+    from probabilistic.core import cli
+
+    revisions = iter(["rev-at-start", "rev-committed-meanwhile"])
+    monkeypatch.setattr(cli, "git_revision", lambda: next(revisions))
+    path = tmp_path / "linear.yaml"
+    path.write_text(LINEAR_STUDY)
+    cli.run_file(str(path), str(tmp_path / "out"), workers=0, figures=False)
+    prov = json.loads((tmp_path / "out" / "provenance.json").read_text())
+    assert prov["git_revision"] == "rev-at-start" and prov["runs"][-1]["git_revision"] == "rev-at-start"
+
+
+def test_git_revision_is_head_and_says_dirty():
+    import subprocess
+    from pathlib import Path
+
+    from probabilistic.core.cli import git_revision
+
+    here = Path(__file__).resolve().parent
+    head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=here)
+    if head.returncode != 0:
+        pytest.skip("not a git checkout")
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                           text=True, cwd=here).stdout.strip()
+    assert git_revision() == head.stdout.strip() + ("-dirty" if dirty else "")

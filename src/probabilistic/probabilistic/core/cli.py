@@ -22,14 +22,21 @@ from pathlib import Path
 
 from .study import StudyInterrupted
 
-__all__ = ["main", "run_file", "write_provenance"]
+__all__ = ["git_revision", "main", "run_file", "write_provenance"]
 
 
-def _git_revision() -> str:
+def git_revision() -> str:
+    """HEAD of the checkout this package runs from, ``-dirty`` if tracked files differ from it;
+    ``unknown`` outside a git checkout. Taken when a study starts: a commit made while it runs
+    is not the code it ran."""
+    here = Path(__file__).resolve().parent
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parent)
-        return out.stdout.strip() if out.returncode == 0 else "unknown"
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, cwd=here)
+        if out.returncode != 0:
+            return "unknown"
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                                text=True, timeout=10, cwd=here)
+        return out.stdout.strip() + ("-dirty" if status.returncode == 0 and status.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
 
@@ -51,11 +58,12 @@ def _previous_runs(path: Path) -> list[dict]:
 
 
 def write_provenance(study, source_path: str | Path, out_dir: Path, results, *, wall_time_s: float,
-                     dispatcher: str) -> Path:
+                     dispatcher: str, revision: str | None = None) -> Path:
     """Write ``out_dir/provenance.json``: the study, revisions, analyses, per-case trial counts, and
     ``runs``, every run into this directory oldest first (its git revision, dispatcher, wall time
     and trials dispatched), so a resumed study keeps the times of the runs before it.
-    ``wall_time_s`` is this run's, ``total_wall_time_s`` the sum over ``runs``."""
+    ``wall_time_s`` is this run's, ``total_wall_time_s`` the sum over ``runs``; ``revision`` is the
+    :func:`git_revision` taken when the run started (default: now)."""
     from .studyfile import case_model
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -63,7 +71,7 @@ def write_provenance(study, source_path: str | Path, out_dir: Path, results, *, 
     if src.is_file():
         shutil.copyfile(src, out_dir / "study.yaml")
     path = out_dir / "provenance.json"
-    revision = _git_revision()
+    revision = git_revision() if revision is None else revision
     runs = _previous_runs(path) + [{"git_revision": revision, "dispatcher": dispatcher,
                                     "wall_time_s": wall_time_s,
                                     "trials_dispatched": int(sum(r.n_dispatched for r in results))}]
@@ -85,6 +93,7 @@ def run_file(path: str, out: str, *, workers: int = 1, figures: bool = True, pro
     from .studyfile import load_study_file, run_study_file
 
     study = load_study_file(path)
+    revision = git_revision()
     start = time.monotonic()
     if workers > 0:
         with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -92,7 +101,8 @@ def run_file(path: str, out: str, *, workers: int = 1, figures: bool = True, pro
     else:
         results = run_study_file(study, out, progress=progress)
     wall = time.monotonic() - start
-    write_provenance(study, path, Path(out), results, wall_time_s=wall, dispatcher=f"process pool x{workers}")
+    write_provenance(study, path, Path(out), results, wall_time_s=wall, dispatcher=f"process pool x{workers}",
+                     revision=revision)
     report = write_report(study, results, out, figures=figures)
     return study, results, report, wall
 

@@ -28,7 +28,7 @@ from rclpy.node import Node
 from knee_solver.ros.spin import spin_node
 from knee_msgs.action import RunStudy
 
-from ..core.cli import write_provenance
+from ..core.cli import git_revision, write_provenance
 from ..core.report import write_report
 from ..core.study import StudyInterrupted
 from ..core.studyfile import load_study_file, run_study_file
@@ -84,6 +84,7 @@ class StudyNode(Node):
             study = dataclasses.replace(study, analyses=tuple(
                 {**a, "seed": int(goal.seed)} if a["method"] in ("mc", "lhs") else a for a in study.analyses))
         out = Path(goal.output_dir) if goal.output_dir else Path.cwd() / f"study_{study.name}"
+        revision = git_revision()  # the code this run starts with
         start = time.monotonic()
         state = {"last": 0.0, "first_done": None}
 
@@ -110,7 +111,7 @@ class StudyNode(Node):
             return result
         wall = time.monotonic() - start
         write_provenance(study, goal.study_path, out, results, wall_time_s=wall,
-                         dispatcher=f"ros workers {self.dispatcher.served_by_worker()}")
+                         dispatcher=f"ros workers {self.dispatcher.served_by_worker()}", revision=revision)
         report = write_report(study, results, out, figures=self.figures)
         n = sum(r.x.shape[0] for r in results)
         nf = sum(len(r.failures) for r in results)
