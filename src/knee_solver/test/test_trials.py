@@ -293,9 +293,20 @@ def test_pf_squat_with_the_chapter5_loads_holds_the_prescribed_tibiofemoral_flex
     flex = [0.0, 30.0, 60.0, 90.0, 120.0]
     o = TrialRunner().run(parse_request(specimen="ps_tka", protocol={
         "type": "pf_squat", "flexion_deg": flex, "quadriceps_n": 2000.0, "compression_n": 720.0},
-        outputs=["tf_flexion_rad", "pf_flexion_rad", "pf_tilt_lateral_rad"]))
+        outputs=["tf_flexion_rad", "pf_flexion_rad", "pf_tilt_lateral_rad", "pf_normal_force_n",
+                 "pf_lateral_force_n", "pf_contact_area_m2", "pf_peak_pressure_pa"]))
     assert o.status == "ok", o.message
     out = o.as_dict()
+    # the patellofemoral contact carries the extensor load (measured: 1.1-3.4 kN, growing with flexion),
+    # mostly normal to the trochlea (lateral force -300 to -540 N: the femoral component pushes the
+    # patella medially), on 29-44 mm^2 (the bundled 5 mm UHMWPE elastic foundation), peak pressure
+    # at least the mean
+    normal, lateral = out["pf_normal_force_n"], out["pf_lateral_force_n"]
+    area, peak = out["pf_contact_area_m2"], out["pf_peak_pressure_pa"]
+    assert np.all((normal > 500.0) & (normal < 5000.0)) and normal[-1] > normal[0], normal
+    assert np.all(np.abs(lateral) < 0.5 * normal), lateral
+    assert np.all((area > 1e-5) & (area < 1e-3)), area
+    assert np.all((peak >= normal / area) & (peak < 1e9)), (peak, normal / area)
     tf, pf, tilt = (np.degrees(out[k]) for k in ("tf_flexion_rad", "pf_flexion_rad", "pf_tilt_lateral_rad"))
     np.testing.assert_allclose(tf, flex, atol=0.5)
     assert np.all(np.diff(pf) > 0.0), pf

@@ -1,4 +1,5 @@
-"""Report figures: a laxity case's points are its applied loads, outputs plotted in mm / deg."""
+"""Report figures: a laxity case's points are its applied loads, a squat's its flexion angles; outputs
+plotted in the literature's units (mm, deg, mm^2, MPa)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,14 @@ def test_a_one_test_laxity_case_is_plotted_against_its_loads():
     assert _point_axis(ie, 4)[1] == "applied I-E torque [N m]"
 
 
+def test_a_squat_case_is_plotted_against_knee_flexion():
+    study = load_study_file("ch5_pf_squat")
+    x, label, unit = _point_axis(study.cases[0], 13)
+    np.testing.assert_array_equal(x, np.arange(0.0, 121.0, 10.0))
+    assert label == "knee flexion [deg]" and unit == "deg"
+    assert _point_axis(study.cases[0], 1)[1] == "output point"   # a scalar output of the squat
+
+
 def test_other_cases_fall_back_to_point_numbers():
     two_angles = StudyCase(name="x", specimen="natural", protocol={
         "type": "laxity", "laxity": {"flexion_deg": [0.0, 90.0],
@@ -35,6 +44,8 @@ def test_si_outputs_are_shown_in_the_literature_units():
     assert _display_scale("ap_0deg_m") == (1e3, "mm")
     assert _display_scale("ie_0deg_rad") == (180.0 / math.pi, "deg")
     assert _display_scale("min_distance") == (1.0, "distance")
+    assert _display_scale("pf_contact_area_m2") == (1e6, "mm^2")
+    assert _display_scale("pf_peak_pressure_pa") == (1e-6, "MPa")
 
 
 LINEAR_STUDY = """

@@ -513,7 +513,8 @@ def _laxity(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
 
 
 PF_OUTPUTS = ("pf_flexion_rad", "pf_tilt_lateral_rad", "pf_spin_lateral_rad", "pf_shift_lateral_m",
-              "tf_flexion_rad")
+              "tf_flexion_rad", "pf_normal_force_n", "pf_lateral_force_n", "pf_contact_area_m2",
+              "pf_peak_pressure_pa")
 #: tendon bundles measured by ``pf_squat`` -> output prefix
 TENDONS = {"PT": "pt", "quadriceps_tendon": "qt"}
 TENDON_OUTPUTS = ("box_distance_m", "box_min_distance_m", "femoral_clearance_m", "femoral_contact_region_rad")
@@ -709,7 +710,12 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     and its wrap over the trochlea are not modelled.
 
     Outputs over flexion: ``pf_flexion_rad``, ``pf_tilt_lateral_rad``,
-    ``pf_spin_lateral_rad``, ``pf_shift_lateral_m``, ``tf_flexion_rad``; and
+    ``pf_spin_lateral_rad``, ``pf_shift_lateral_m``, ``tf_flexion_rad``; the
+    patellofemoral contact's ``pf_normal_force_n`` (sum of pressure times
+    area), ``pf_lateral_force_n`` (the femoral component's force on the
+    patella along the femur's lateral axis: the seed's M-L force),
+    ``pf_contact_area_m2`` and ``pf_peak_pressure_pa`` (elastic foundation,
+    so not the seed's finite-element pressures and von Mises stresses); and
     for each tendon bundle present (``PT`` -> ``pt_``, ``quadriceps_tendon``
     -> ``qt_``), from its fibre paths (arcs over wrapping surfaces as chords)
     and the femoral contact surface's signed distance field:
@@ -760,6 +766,9 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
         raise _bad("protocol.model_options: must be a mapping of ModelOptions fields")
 
     model = ctx.model({**SQUAT_MODEL_OPTIONS, **options})
+    if "patellofemoral" not in model.contact.compartment_names:
+        raise _bad(f"specimen: pf_squat needs a contact compartment named 'patellofemoral'; the specimen's "
+                   f"are {list(model.contact.compartment_names)}")
     frames = model.frames
     s = 1.0 if model.side == "right" else -1.0
     Af = np.asarray(frames.T_femur_anat)[:3, :3]
@@ -818,6 +827,12 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
         cols["pf_spin_lateral_rad"][i] = pf.spin_lateral_rad[0]
         cols["pf_shift_lateral_m"][i] = pf.shift_lateral_m[0]
         cols["tf_flexion_rad"][i] = tf.flexion_rad[0]
+        c = o["contact"]["patellofemoral"]
+        R, _, _, _ = model.body_states()
+        cols["pf_normal_force_n"][i] = c.normal_force_n
+        cols["pf_lateral_force_n"][i] = float(np.asarray(c.force_n) @ (R[0] @ (-s * Af[:, 1])))
+        cols["pf_contact_area_m2"][i] = c.area_m2
+        cols["pf_peak_pressure_pa"][i] = c.peak_pressure_pa
         for b in tendons:
             tcols[(b, "box")][i], tcols[(b, "clear")][i] = _tendon_measures(model, members[b], grid, edge)
         ctx.progress((i + 1) / flex.size)

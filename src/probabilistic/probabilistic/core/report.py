@@ -180,7 +180,8 @@ def write_report(study: StudyFile, results: Sequence[CaseResult], out_dir: str |
 
 
 #: Plot units (the biomechanics literature's) for output names ending in an SI unit.
-_DISPLAY_UNITS = {"_m": (1e3, "mm"), "_rad": (180.0 / np.pi, "deg"), "_n": (1.0, "N")}
+_DISPLAY_UNITS = {"_m": (1e3, "mm"), "_rad": (180.0 / np.pi, "deg"), "_n": (1.0, "N"), "_m2": (1e6, "mm^2"),
+                  "_pa": (1e-6, "MPa")}
 _LOADS = {"ie_torque": ("applied I-E torque", "N m"), "vv_torque": ("applied V-V torque", "N m"),
           "ap_force": ("applied A-P force", "N")}
 
@@ -194,9 +195,13 @@ def _display_scale(name: str) -> tuple[float, str]:
 
 
 def _point_axis(case, n_points: int) -> tuple[np.ndarray, str, str]:
-    """x values, label and unit of an output's points: the applied loads of a one-test laxity case
-    (point numbers, "output point" and "" otherwise)."""
+    """x values, label and unit of an output's points: the applied loads of a one-test laxity case,
+    the flexion angles of a squat (point numbers, "output point" and "" otherwise)."""
     protocol = case.protocol if isinstance(case.protocol, Mapping) else {}
+    if protocol.get("type") == "pf_squat":
+        flexion = np.asarray(protocol.get("flexion_deg", np.arange(0.0, 121.0, 10.0)), dtype=float)
+        if flexion.size == n_points:
+            return flexion, "knee flexion [deg]", "deg"
     laxity = protocol.get("laxity") if protocol.get("type") == "laxity" else None
     tests = laxity.get("tests") if isinstance(laxity, Mapping) else None
     angles = laxity.get("flexion_deg", laxity.get("flexion_rad", [])) if isinstance(laxity, Mapping) else []

@@ -1,4 +1,4 @@
-# Units SI (m, rad, 1). Angles: 3.3 deg = 0.0576 rad, 5 deg = 0.0873 rad, 1.6 deg = 0.0279 rad.
+# Units SI (m, rad, N, m^2, Pa, 1). Angles: 3.3 deg = 0.0576 rad, 5 deg = 0.0873 rad, 1.6 deg = 0.0279 rad.
 name: ch5_pf_squat
 description: 'Implanted patellofemoral squat 0-120 deg (METHODS 9, ch. 5): 7 normal alignment and load inputs, domed (ps_tka)
   vs anatomic (ps_tka_anatomic) patellar component, 100 Monte Carlo trials each with the same draws (common random numbers:
@@ -27,6 +27,10 @@ trial:
   - pf_tilt_lateral_rad
   - pf_spin_lateral_rad
   - pf_shift_lateral_m
+  - pf_lateral_force_n
+  - pf_normal_force_n
+  - pf_contact_area_m2
+  - pf_peak_pressure_pa
   timeout_s: 900.0
 cases:
 - name: domed
