@@ -1266,9 +1266,10 @@ class ModelOptions:
         stiffness bound ``sum |r| |F|`` of the forces on the patella added to its rotation (see
         ``_selective_mass``; 0 leaves it out, which let the patella's rotation go unstable
         beyond ~75 deg flexion of the ps_tka deep knee bend). 8: with the ALC origin on the
-        flexion axis the ps_tka deep knee bend to 120 deg carries 2-3 kN of tendon force, and
-        a period-two oscillation of the patella of 7-12 um from 77 deg on at 2 (the value
-        before), 4.5-5.4 um at 4, at most 2.4 um at 8 (measured)
+        flexion axis the ps_tka deep knee bend needs more quadriceps load (peak 1979 N against
+        1634 N before), and its 120 deg version carried a period-two oscillation of the patella
+        of 7-12 um from 77 deg on at 2 (the value before), 4.5-5.4 um at 4, at most 2.4 um at 8
+        (measured)
     mass_update_every : int, increments between updates of the selective added mass
     contact_area_m2 : float, m^2, loaded contact area per pair assumed by the stiffness estimate
     expected_normal_force_n : float, N, normal force per pair for the friction-damping estimate
