@@ -137,15 +137,16 @@ class SettleSettings:
 
     ``method``: ``'relaxation'`` (default: dynamic relaxation throughout, the reference path) or
     ``'newton'`` (relaxation only until near equilibrium, then a static Newton solve of the same
-    out-of-balance forces; ``KneeModel.settle``). On ps_tka's calibration protocol the Newton
-    path matches the reference within 0.08 deg at 30, 60 and 90 deg and is 1.5-2x faster at 30
-    and 90 deg, but no faster overall (``bench_calibration.py --laxity-only`` prints both), so it
-    is opt-in. ``kinetic_energy_tol_j`` applies to relaxation only (a Newton equilibrium is at rest).
+    out-of-balance forces; ``KneeModel.settle``). On ps_tka's calibration protocol, which uses
+    it, the Newton path matches the reference within 0.072 deg at 30, 60 and 90 deg and takes
+    half the time per evaluation (``bench_calibration.py --laxity-only`` prints both).
+    ``kinetic_energy_tol_j`` applies to relaxation only (a Newton equilibrium is at rest).
 
     ``stall_increments``: stop a relaxation (not converged) once its residual has not fallen by
     10 % in this many increments (``KneeModel.settle``); None (default) runs every relaxation to
-    ``max_iterations``. On ps_tka's calibration protocol two load steps at 60 deg limit-cycle for
-    the whole 40 000 increments; on the 37 relaxations of that protocol that converge and the 123
+    ``max_iterations``. It was set for two load steps of ps_tka's calibration protocol at 60 deg
+    that limit-cycled for the whole 40 000 increments while the ALC's origin sat 12 mm anterior
+    of the flexion axis; on the 37 relaxations of that protocol that converged then and the 123
     of the chapter 4 study's laxity cases, a limit of 10 000 increments never stopped one early.
 
     ``approach_step_rad`` (file: ``approach_step_deg``): flex the knee to each test angle from
