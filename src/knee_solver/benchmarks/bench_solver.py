@@ -19,8 +19,8 @@ increments and extrapolated to the increments the numba run took (the rig and
 integrator arithmetic are not included in the reference, so it is a lower
 bound of a NumPy solver's cost). Wall clock of this process on one core; JIT
 compilation is cached (``cache=True``) and excluded by a warm-up.
-Also prints the effect of mass scaling on a DKB segment (scaled 5e-4 s vs
-unscaled 1e-4 s increments).
+Also prints the effect of mass scaling on a DKB segment (scaled to the default
+``ModelOptions.mass_scaling_dt_s`` vs unscaled 1e-4 s increments).
 """
 
 from __future__ import annotations
@@ -122,7 +122,7 @@ def main():
           + f"; converged {sum(row[2] for row in rows)}/10")
     # mass scaling effect: the first 1.5 s of the DKB with and without scaling
     seg = {}
-    for label, opts in (("scaled 5e-4 s", km.ModelOptions()),
+    for label, opts in ((f"scaled {km.ModelOptions().mass_scaling_dt_s:g} s", km.ModelOptions()),
                         ("unscaled 1e-4 s", km.ModelOptions(mass_scaling_dt_s=None, dt_s=1e-4))):
         mm = km.KneeModel(spec, cfg, opts)
         rr = kf.deep_knee_bend(mm, duration_s=12.0, max_ticks=300, record_every_ticks=300)

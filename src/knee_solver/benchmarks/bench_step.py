@@ -8,7 +8,7 @@ Prints one table:
 - real-time factor (simulated s per wall s) of the ``model.step`` calls of a
   12 s deep knee bend (``test/test_model_knee.deep_knee_bend``: 10 deg ->
   ``--high-deg`` -> 10 deg, 200 N hip load, PI load loops at a 5 ms tick,
-  10 increments of 0.5 ms per tick), and of the whole loop (controllers and
+  5 increments of 1 ms per tick at the default mass scaling), and of the whole loop (controllers and
   the per-tick kinematics included);
 - time per increment split into contact (active-set upkeep: the motion
   check and reselection of the pairs that moved; the force kernel on the

@@ -27,7 +27,7 @@ Increment and mass scaling (METHODS 5)
 The stiffest elements are the elastic-foundation contacts: a UHMWPE layer
 (K = 2.2 GPa foundation modulus over 5 mm) loaded over 4 cm^2 is a
 1.7e8 N/m spring, which on the 0.03 kg patella limits central difference to
-about 20 us. ``ModelOptions.mass_scaling_dt_s`` (default 5e-4 s) adds a
+about 20 us. ``ModelOptions.mass_scaling_dt_s`` (default 1e-3 s) adds a
 fixed diagonal mass so the stable increment (with ``safety``) reaches that
 target: the contact stiffness is taken isotropic (every direction as stiff
 as the normal), so the bound holds whatever the pose. The added mass is
@@ -1250,8 +1250,11 @@ class ModelOptions:
     dt_s : float or None, s, fixed increment (None: the mass-scaling target, or the
         automatic stable increment without mass scaling)
     mass_scaling_dt_s : float or None, s, target increment of mass scaling
-        (None: no mass scaling, the automatic stable increment). Default 5e-4 s,
-        see the module docstring.
+        (None: no mass scaling, the automatic stable increment). Default 1e-3 s:
+        on the ps_tka deep knee bend of ``benchmarks/bench_step.py`` (10 -> 105 -> 10 deg
+        in 12 s), knee flexion differs from a run at 2.5e-4 s by 0.29 deg RMS (1.16 deg
+        at most) at 1e-3 s and by 0.22 deg (0.91) at 5e-4 s, and the run is 1.7x faster
+        than at 5e-4 s. See the module docstring.
     mass_scaling : str, ``'selective'`` (stiffness-proportional added mass, updated every
         increment from the contact state; the default) or ``'fixed'`` (a diagonal added
         mass computed once at the mounting pose by ``integrator.mass_scaling``)
@@ -1301,7 +1304,7 @@ class ModelOptions:
 
     safety: float = 0.8
     dt_s: float | None = None
-    mass_scaling_dt_s: float | None = 5e-4
+    mass_scaling_dt_s: float | None = 1e-3
     mass_scaling: str = "selective"
     contact_area_factor: float = 1.5
     contact_area_floor_m2: float = 2e-4
@@ -2018,7 +2021,11 @@ class KneeModel:
             else:
                 return itg.RelaxationResult(False, rf, rm, 0.0, it, "newton: line search failed")
             phi = float(np.sum((scale * rt) ** 2))
-            if phi < best:
+            if phi < best or (big > 1.0 and phi < phi0):
+                # progress: a new best, or a decrease on a step the limit cut. A load step can
+                # need several limited steps, and when the first overshoots, ``best`` stays the
+                # starting merit: growing only on a new best left the limit at 1/16 for dozens
+                # of iterations (a 5 N m I-E step at 90 deg of the natural knee)
                 radius = min(1.0, 2.0 * radius)
             elif phi > phi0:
                 # a non-monotone step that did not beat the best iterate (e.g. a two-cycle): shrink the limit
