@@ -52,6 +52,8 @@ def test_bundled_protocols_load_with_the_stated_loads_and_angles():
     ({"settle": {"approach_step_deg": 0.0}}, "settle.approach_step_deg"),
     ({"settle": {"stall_increments": 0}}, "settle.stall_increments"),
     ({"settle": {"stall_increments": 100.5}}, "settle.stall_increments"),
+    ({"settle": {"newton_approach_force_n": -5.0}}, "settle.newton_approach_force_n: must be positive"),
+    ({"settle": {"tolerance": 1.0}}, "settle: unknown key(s) ['tolerance']"),
     ({"bogus": 1}, "bogus"),
 ])
 def test_protocol_errors_name_the_file_and_field(changes, field):
@@ -68,6 +70,10 @@ def test_protocol_round_trips_through_its_dict_form():
     s = P.parse_protocol(_raw(settle={"stall_increments": 10000}), source="c")
     assert s.settle.stall_increments == 10000
     assert P.parse_protocol(s.to_dict(), source="d").settle == s.settle
+    n = P.parse_protocol(_raw(settle={"method": "newton", "newton_approach_force_n": 50,
+                                      "newton_approach_moment_nm": 5.0}), source="e")
+    assert (n.settle.newton_approach_force_n, n.settle.newton_approach_moment_nm) == (50.0, 5.0)
+    assert P.parse_protocol(n.to_dict(), source="f").settle == n.settle
 
 
 def test_bundle_stiffness_is_split_in_proportion_and_strain_set_on_every_member(ps_tka):

@@ -320,7 +320,7 @@ def test_pf_squat_with_the_chapter5_loads_holds_the_prescribed_tibiofemoral_flex
     ({"settle": {"method": "gauss"}}, "protocol.settle.method: 'gauss' not one of"),
     ({"settle": {"stall_increments": 2.5}}, "protocol.settle.stall_increments: must be an integer"),
     ({"settle": {"force_tol_n": -1.0}}, "protocol.settle.force_tol_n: must be positive"),
-    ({"settle": {"tolerance": 1.0}}, "protocol.settle: must map some of"),
+    ({"settle": {"tolerance": 1.0}}, "protocol.settle: unknown key(s) ['tolerance']"),
 ])
 def test_pf_squat_protocol_errors_name_the_field(protocol, field):
     o = run({"type": "pf_squat", "flexion_deg": [0.0], **protocol}, {}, specimen="ps_tka")

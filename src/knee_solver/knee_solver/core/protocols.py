@@ -49,7 +49,7 @@ import dataclasses
 import math
 import os
 import pathlib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -96,8 +96,12 @@ LOAD_KINDS = {
 _TOP_KEYS = {"format", "name", "description", "flexion_deg", "flexion_rad", "compression_n", "gravity",
              "modes", "settle", "tests"}
 _TEST_KEYS = {"name", "load_kind", "loads", "flexion_deg", "flexion_rad"}
-_SETTLE_KEYS = {"force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j", "max_iterations", "check_every", "method",
-                "approach_step_deg", "stall_increments"}
+#: ``settle`` keys of solver protocols -> the kind of value each takes. All but ``approach_step_deg``
+#: (a laxity protocol's staged approach, see SettleSettings) are ``KneeModel.settle`` keywords.
+SETTLE_FIELDS = {"force_tol_n": "number", "moment_tol_nm": "number", "kinetic_energy_tol_j": "number",
+                 "max_iterations": "integer", "check_every": "integer", "stall_increments": "integer",
+                 "method": "method", "newton_approach_force_n": "number", "newton_approach_moment_nm": "number",
+                 "approach_step_deg": "number"}
 #: tolerances of the intermediate settles of a staged approach (``settle.approach_step_deg``), N and N m
 APPROACH_FORCE_TOL_N = 5.0
 APPROACH_MOMENT_TOL_NM = 0.5
@@ -107,6 +111,52 @@ SETTLE_METHODS = ("relaxation", "newton")
 
 class LaxityProtocolError(ValueError):
     """Invalid laxity protocol; the message names the file and field."""
+
+
+class SettleFieldError(ValueError):
+    """A bad ``settle`` entry of a protocol: ``key`` names it ('' for the mapping itself)."""
+
+    def __init__(self, key: str, reason: str):
+        super().__init__(f"{key}: {reason}" if key else reason)
+        self.key = key
+        self.reason = reason
+
+
+def parse_settle_fields(raw: Any, allowed: Collection[str] = tuple(SETTLE_FIELDS)) -> dict[str, Any]:
+    """Checked values of a protocol's ``settle`` mapping (its file form), for laxity protocols and
+    the solver protocols of ``trials`` alike.
+
+    Numbers must be finite and positive (integers also whole); ``method`` one of
+    ``SETTLE_METHODS``; keys among ``allowed`` (a subset of ``SETTLE_FIELDS``). None is no
+    settings. Raises :class:`SettleFieldError` naming the key; callers add the file or field path.
+    """
+    if raw is None:
+        return {}
+    if not isinstance(raw, Mapping):
+        raise SettleFieldError("", "expected a mapping")
+    bad = sorted(set(raw) - set(allowed))
+    if bad:
+        raise SettleFieldError("", f"unknown key(s) {bad}; allowed: {sorted(allowed)}")
+    out: dict[str, Any] = {}
+    for key, value in raw.items():
+        kind = SETTLE_FIELDS[key]
+        if kind == "method":
+            if value not in SETTLE_METHODS:
+                raise SettleFieldError(key, f"{value!r} not one of {list(SETTLE_METHODS)}")
+            out[key] = value
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            hint = " (YAML 1.1 reads 1.0e5 as text: write 1.0e+5)" if isinstance(value, str) else ""
+            raise SettleFieldError(key, f"must be a finite number, got {value!r}{hint}")
+        if not value > 0:
+            raise SettleFieldError(key, f"must be positive, got {value}")
+        if kind == "integer":
+            if int(value) != value:
+                raise SettleFieldError(key, f"must be an integer, got {value}")
+            out[key] = int(value)
+        else:
+            out[key] = float(value)
+    return out
 
 
 class LaxityCanceled(RuntimeError):
@@ -141,6 +191,8 @@ class SettleSettings:
     it, the Newton path matches the reference within 0.072 deg at 30, 60 and 90 deg and takes
     half the time per evaluation (``bench_calibration.py --laxity-only`` prints both).
     ``kinetic_energy_tol_j`` applies to relaxation only (a Newton equilibrium is at rest).
+    ``newton_approach_force_n`` / ``newton_approach_moment_nm``: the residual below which
+    ``'newton'`` stops relaxing and starts Newton (``KneeModel.settle``'s defaults).
 
     ``stall_increments``: stop a relaxation (not converged) once its residual has not fallen by
     10 % in this many increments (``KneeModel.settle``); None (default) runs every relaxation to
@@ -166,6 +218,8 @@ class SettleSettings:
     method: str = "relaxation"
     approach_step_rad: float | None = None
     stall_increments: int | None = None
+    newton_approach_force_n: float = 5.0
+    newton_approach_moment_nm: float = 0.5
 
 
 def _settle_dict(settle: SettleSettings) -> dict:
@@ -340,29 +394,12 @@ def parse_protocol(raw: Any, *, source: str = "<protocol>") -> LaxityProtocol:
         modes[ch] = m
     if modes["hip_is"] != "load":
         _fail(source, "modes.hip_is", "must be 'load': it carries the compression")
-    st_raw = raw.get("settle", {}) or {}
-    if not isinstance(st_raw, Mapping):
-        _fail(source, "settle", "expected a mapping")
-    bad = sorted(set(st_raw) - _SETTLE_KEYS)
-    if bad:
-        _fail(source, "settle", f"unknown key(s) {bad}; allowed: {sorted(_SETTLE_KEYS)}")
-    st = {}
-    for key in ("force_tol_n", "moment_tol_nm", "kinetic_energy_tol_j"):
-        if key in st_raw:
-            st[key] = _num(source, f"settle.{key}", st_raw[key], positive=True)
-    if "method" in st_raw:
-        if st_raw["method"] not in SETTLE_METHODS:
-            _fail(source, "settle.method", f"{st_raw['method']!r} not one of {list(SETTLE_METHODS)}")
-        st["method"] = st_raw["method"]
-    if "approach_step_deg" in st_raw:
-        st["approach_step_rad"] = math.radians(_num(source, "settle.approach_step_deg", st_raw["approach_step_deg"],
-                                                    positive=True))
-    for key in ("max_iterations", "check_every", "stall_increments"):
-        if key in st_raw:
-            v = _num(source, f"settle.{key}", st_raw[key], positive=True)
-            if int(v) != v:
-                _fail(source, f"settle.{key}", f"expected an integer, got {v}")
-            st[key] = int(v)
+    try:
+        st = parse_settle_fields(raw.get("settle"))
+    except SettleFieldError as exc:
+        _fail(source, f"settle.{exc.key}" if exc.key else "settle", exc.reason)
+    if "approach_step_deg" in st:
+        st["approach_step_rad"] = math.radians(st.pop("approach_step_deg"))
     tests_raw = raw.get("tests")
     if not isinstance(tests_raw, Sequence) or isinstance(tests_raw, str) or not tests_raw:
         _fail(source, "tests", "expected a non-empty list")
@@ -543,7 +580,8 @@ def run_laxity(model, protocol: LaxityProtocol, *,
     st = protocol.settle
     kw = dict(force_tol_n=st.force_tol_n, moment_tol_nm=st.moment_tol_nm,
               kinetic_energy_tol_j=st.kinetic_energy_tol_j, max_iterations=st.max_iterations,
-              check_every=st.check_every, method=st.method, stall_increments=st.stall_increments)
+              check_every=st.check_every, method=st.method, stall_increments=st.stall_increments,
+              newton_approach_force_n=st.newton_approach_force_n, newton_approach_moment_nm=st.newton_approach_moment_nm)
     modes = dict(protocol.modes)
     hip = _hip_command_n(model, protocol)
     angles = sorted({a for t in protocol.tests for a in protocol.angles(t)})

@@ -427,36 +427,16 @@ def _positive_list(proto: Mapping, key: str, default: Sequence[float]) -> np.nda
     return np.array([_number(e, f"protocol.{key}") for e in v], dtype=np.float64)
 
 
-#: settle keys of a solver protocol (``KneeModel.settle`` keywords) -> the kind of value each takes
-_SETTLE_KEYS = {"force_tol_n": "number", "moment_tol_nm": "number", "kinetic_energy_tol_j": "number",
-                "max_iterations": "integer", "check_every": "integer", "stall_increments": "integer",
-                "method": "method", "newton_approach_force_n": "number", "newton_approach_moment_nm": "number"}
-
-
 def _settle_kwargs(proto: Mapping, defaults: Mapping[str, Any] | None = None) -> dict:
     """``KneeModel.settle`` keywords from ``protocol.settle``, over ``defaults``."""
-    from .protocols import SETTLE_METHODS
+    from .protocols import SETTLE_FIELDS, SettleFieldError, parse_settle_fields
 
-    s = proto.get("settle", {}) or {}
-    if not isinstance(s, Mapping) or set(s) - set(_SETTLE_KEYS):
-        raise _bad(f"protocol.settle: must map some of {list(_SETTLE_KEYS)}")
-    out = dict(defaults or {})
-    for k, v in s.items():
-        field = f"protocol.settle.{k}"
-        if _SETTLE_KEYS[k] == "method":
-            if v not in SETTLE_METHODS:
-                raise _bad(f"{field}: {v!r} not one of {list(SETTLE_METHODS)}")
-            out[k] = v
-            continue
-        x = _number(v, field)
-        if not x > 0.0:
-            raise _bad(f"{field}: must be positive, got {x}")
-        if _SETTLE_KEYS[k] == "integer":
-            if int(x) != x:
-                raise _bad(f"{field}: must be an integer, got {x}")
-            x = int(x)
-        out[k] = x
-    return out
+    try:
+        given = parse_settle_fields(proto.get("settle"), [k for k in SETTLE_FIELDS if k != "approach_step_deg"])
+    except SettleFieldError as exc:
+        raise _bad(f"protocol.settle.{exc.key}: {exc.reason}" if exc.key else f"protocol.settle: {exc.reason}") \
+            from exc
+    return {**(defaults or {}), **given}
 
 
 @_register("laxity", needs_model=True, keys=("laxity", "model_options"))

@@ -18,7 +18,7 @@ cases:
       name: ap_0deg
       flexion_deg: [0.0]
       compression_n: 50.0
-      settle: {method: newton, approach_step_deg: 30.0}
+      settle: {method: newton, approach_step_deg: 30.0, stall_increments: 10000}
       tests:
       - {name: ap, load_kind: ap_force, loads: [-134.0, -67.0, 67.0, 134.0]}
   outputs:
@@ -31,7 +31,7 @@ cases:
       name: ap_90deg
       flexion_deg: [90.0]
       compression_n: 50.0
-      settle: {method: newton, approach_step_deg: 30.0}
+      settle: {method: newton, approach_step_deg: 30.0, stall_increments: 10000}
       tests:
       - {name: ap, load_kind: ap_force, loads: [-134.0, -67.0, 67.0, 134.0]}
   outputs:
@@ -44,7 +44,7 @@ cases:
       name: ie_0deg
       flexion_deg: [0.0]
       compression_n: 50.0
-      settle: {method: newton, approach_step_deg: 30.0}
+      settle: {method: newton, approach_step_deg: 30.0, stall_increments: 10000}
       tests:
       - {name: ie, load_kind: ie_torque, loads: [-10.0, -5.0, 5.0, 10.0]}
   outputs:
@@ -57,7 +57,7 @@ cases:
       name: ie_90deg
       flexion_deg: [90.0]
       compression_n: 50.0
-      settle: {method: newton, approach_step_deg: 30.0}
+      settle: {method: newton, approach_step_deg: 30.0, stall_increments: 10000}
       tests:
       - {name: ie, load_kind: ie_torque, loads: [-10.0, -5.0, 5.0, 10.0]}
   outputs:
