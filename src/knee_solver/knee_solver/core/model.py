@@ -2021,14 +2021,18 @@ class KneeModel:
             else:
                 return itg.RelaxationResult(False, rf, rm, 0.0, it, "newton: line search failed")
             phi = float(np.sum((scale * rt) ** 2))
-            if phi < best or (big > 1.0 and phi < phi0):
-                # progress: a new best, or a decrease on a step the limit cut. A load step can
-                # need several limited steps, and when the first overshoots, ``best`` stays the
-                # starting merit: growing only on a new best left the limit at 1/16 for dozens
-                # of iterations (a 5 N m I-E step at 90 deg of the natural knee)
+            if phi < best or big > 1.0:
+                # a new best, or a step the limit cut: the limit grows back to the caps. A load step
+                # can need several limited steps; growing only on a new best left the limit at 1/16
+                # for dozens of iterations when the first step overshot (``best`` stays the starting
+                # merit), and growing on a decrease only let it cycle between 1/4 and 1/2 on a kink
+                # of the contact force (a 5 N m external step of the calibration protocol at 60 deg).
+                # Per flexion angle of that protocol: 3.7 s with the first rule, 1.2 s with the second,
+                # 0.47 s with this one, all 36 steps settled (measured side by side in one process)
                 radius = min(1.0, 2.0 * radius)
             elif phi > phi0:
-                # a non-monotone step that did not beat the best iterate (e.g. a two-cycle): shrink the limit
+                # an unlimited step that raised the merit and did not beat the best iterate (e.g. a
+                # two-cycle about the solution): shrink the limit
                 radius = max(0.5 * radius, 1e-3)
 
     def _state_arrays(self):
