@@ -188,8 +188,8 @@ class SettleSettings:
     ``method``: ``'relaxation'`` (default: dynamic relaxation throughout, the reference path) or
     ``'newton'`` (relaxation only until near equilibrium, then a static Newton solve of the same
     out-of-balance forces; ``KneeModel.settle``). On ps_tka's calibration protocol, which uses
-    it, the Newton path matches the reference within 0.072 deg at 30, 60 and 90 deg and takes
-    half the time per evaluation (``bench_calibration.py --laxity-only`` prints both).
+    it, the Newton path matches the reference within 0.19 deg at 30, 60 and 90 deg and takes
+    a tenth of the time per evaluation (``bench_calibration.py --laxity-only`` prints both).
     ``kinetic_energy_tol_j`` applies to relaxation only (a Newton equilibrium is at rest).
     ``newton_approach_force_n`` / ``newton_approach_moment_nm``: the residual below which
     ``'newton'`` stops relaxing and starts Newton (``KneeModel.settle``'s defaults).
