@@ -286,5 +286,10 @@ def test_calibration_cost_protocol_converges_at_30_60_and_90_deg_on_ps_tka(ps_tk
     curves = P.run_laxity(model, prot)
     assert len(curves) == 3
     for c in curves:
-        assert c.converged.all(), (math.degrees(c.flexion_rad), c.loads[~c.converged])
+        assert c.converged.all(), (math.degrees(c.flexion_rad), c.load[~c.converged])
         assert np.all(np.diff(c.response) > 0.0), np.degrees(c.response)   # rotation grows with the torque
+        # no load step falls back from Newton to relaxation (10 000 increments, then from the start):
+        # with Newton's step limit growing only on a new best iterate, 6, 5 and 3 steps did (up to
+        # 21 830 increments); now the most is 1030 (relaxation before Newton of a 10 N m step at 90 deg)
+        steps = c.load != 0.0
+        assert np.all(c.iterations[steps] < 2000), (math.degrees(c.flexion_rad), c.iterations)
