@@ -145,9 +145,9 @@ def parse_settle_fields(raw: Any, allowed: Collection[str] = tuple(SETTLE_FIELDS
                 raise SettleFieldError(key, f"{value!r} not one of {list(SETTLE_METHODS)}")
             out[key] = value
             continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            hint = " (YAML 1.1 reads 1.0e5 as text: write 1.0e+5)" if isinstance(value, str) else ""
-            raise SettleFieldError(key, f"must be a finite number, got {value!r}{hint}")
+        problem = _not_a_number(value)
+        if problem:
+            raise SettleFieldError(key, problem)
         if not value > 0:
             raise SettleFieldError(key, f"must be positive, got {value}")
         if kind == "integer":
@@ -329,10 +329,18 @@ def _fail(source: str, field_name: str, reason: str):
     raise LaxityProtocolError(f"{source}: {field_name}: {reason}")
 
 
-def _num(source, where, value, *, positive=False, nonnegative=False) -> float:
+def _not_a_number(value) -> str | None:
+    """Why a file value is not a finite number (None if it is)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         hint = " (YAML 1.1 reads 1.0e5 as text: write 1.0e+5)" if isinstance(value, str) else ""
-        _fail(source, where, f"expected a finite number, got {value!r}{hint}")
+        return f"expected a finite number, got {value!r}{hint}"
+    return None
+
+
+def _num(source, where, value, *, positive=False, nonnegative=False) -> float:
+    problem = _not_a_number(value)
+    if problem:
+        _fail(source, where, problem)
     if positive and not value > 0:
         _fail(source, where, f"must be > 0, got {value}")
     if nonnegative and value < 0:

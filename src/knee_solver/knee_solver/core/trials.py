@@ -439,6 +439,10 @@ def _settle_kwargs(proto: Mapping, defaults: Mapping[str, Any] | None = None) ->
     return {**(defaults or {}), **given}
 
 
+#: knee flexion angles of a ``pf_squat`` protocol that gives none, deg
+PF_SQUAT_FLEXION_DEG = tuple(float(a) for a in range(0, 121, 10))
+
+
 @_register("laxity", needs_model=True, keys=("laxity", "model_options"))
 def _laxity(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """Quasi-static laxity test (METHODS 8): ``{type: laxity, laxity: <protocol>, model_options: {...}}``.
@@ -717,7 +721,7 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     from .protocols import _Snapshot, hip_command_n  # the laxity tests' whole-model state snapshot
 
     _check_keys(proto, "pf_squat")
-    flex = _positive_list(proto, "flexion_deg", list(range(0, 121, 10)))
+    flex = _positive_list(proto, "flexion_deg", PF_SQUAT_FLEXION_DEG)
     quad = _number(proto.get("quadriceps_n", 2000.0), "protocol.quadriceps_n")
     comp = _number(proto.get("compression_n", 720.0), "protocol.compression_n")
     tol = _number(proto.get("tendon_contact_tol_m", 5e-4), "protocol.tendon_contact_tol_m")

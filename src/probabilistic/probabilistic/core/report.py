@@ -199,7 +199,9 @@ def _point_axis(case, n_points: int) -> tuple[np.ndarray, str, str]:
     the flexion angles of a squat (point numbers, "output point" and "" otherwise)."""
     protocol = case.protocol if isinstance(case.protocol, Mapping) else {}
     if protocol.get("type") == "pf_squat":
-        flexion = np.asarray(protocol.get("flexion_deg", np.arange(0.0, 121.0, 10.0)), dtype=float)
+        from knee_solver.core.trials import PF_SQUAT_FLEXION_DEG
+
+        flexion = np.asarray(protocol.get("flexion_deg", PF_SQUAT_FLEXION_DEG), dtype=float)
         if flexion.size == n_points:
             return flexion, "knee flexion [deg]", "deg"
     laxity = protocol.get("laxity") if protocol.get("type") == "laxity" else None
