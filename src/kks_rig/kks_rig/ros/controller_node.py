@@ -26,16 +26,14 @@ node only converts messages.
 from __future__ import annotations
 
 import math
-import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import ParameterDescriptor
 
 from knee_msgs.msg import ActuatorCommand, ActuatorSetpoint, ActuatorState, RigState, ActuatorSchedule
 from knee_msgs.srv import RegisterController
+from knee_solver.ros.spin import spin_lockstep_nodes
 
 from ..core.channels import CHANNELS, ControllerConfigError, load_controller_config
 from ..core.flexion_loop import (TARGET_NAME, FlexionLoopConfigError, FlexionLoopState, flexion_loop_update,
@@ -182,20 +180,8 @@ class ControllerNode(Node):
 
 
 def run(default_channel: str = "", args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ControllerNode(default_channel=default_channel)
-        rclpy.spin(node)
-    except ControllerConfigError as exc:
-        print(f"controller: {exc}", file=sys.stderr)
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_lockstep_nodes(lambda: [ControllerNode(default_channel=default_channel)], "controller",
+                        config_errors=(ControllerConfigError,), args=args)
 
 
 def main(args=None) -> None:

@@ -9,7 +9,7 @@ Publishes
         setpoint schedule of every channel in one message, each change stamped
         with the simulation time it starts, sent before the run so every
         controller replays it exactly.
-Subscribes
+Subscribes (through its companion node ``experiment_monitor``)
     /kks/rig_state (knee_msgs/RigState), /knee/kinematics (knee_msgs/KneeKinematics).
 Calls
     /kks/set_run_state (knee_msgs/SetRunState): resume at the start, hold at the end.
@@ -46,6 +46,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from knee_msgs.action import RunActivity
 from knee_msgs.msg import ActuatorSetpoint, ActuatorState, KneeKinematics, NamedValue, RigState, ActuatorSchedule
 from knee_msgs.srv import SetRunState
+from knee_solver.ros.spin import lockstep_executor, spin_until_shutdown
 
 from ..core.activity import ActivityError, load_activity
 from ..core.flexion_loop import (TARGET_NAME, FlexionLoopConfigError, load_flexion_loop_gains,
@@ -121,6 +122,10 @@ class ExperimentNode(Node):
 
         group = ReentrantCallbackGroup()
         self.lock = threading.Lock()
+        # set by the /kks/rig_state callback when the run's end time has come or the rig
+        # faulted: the goal's loop sleeps on it instead of polling every tick
+        self.run_over = threading.Event()
+        self.run_end_s = math.inf
         self.latest_rig: RigState | None = None
         self.latest_kinematics: KneeKinematics | None = None
         self.monitor: RunMonitor | None = None
@@ -130,10 +135,13 @@ class ExperimentNode(Node):
         self.last_kinematics_s = -math.inf
 
         self.schedule_pub = self.create_publisher(ActuatorSchedule, "/kks/setpoint_schedule", SCHEDULE_QOS)
-        self.create_subscription(RigState, "/kks/rig_state", self.rig_state_callback, LOCKSTEP_QOS,
-                                 callback_group=group)
-        self.create_subscription(KneeKinematics, "/knee/kinematics", self.kinematics_callback, STATE_QOS,
-                                 callback_group=group)
+        # The two tick-rate topics (400 messages per simulated second) are taken by a node of
+        # their own that main() spins on the C++ events executor in a thread of its own: on
+        # the multi-threaded executor the action needs, they cost this node 40 % of a core.
+        self.monitor_node = Node(f"{self.get_name()}_monitor")
+        self.monitor_node.create_subscription(RigState, "/kks/rig_state", self.rig_state_callback, LOCKSTEP_QOS)
+        self.monitor_node.create_subscription(KneeKinematics, "/knee/kinematics", self.kinematics_callback,
+                                              STATE_QOS)
         self.run_state_client = self.create_client(SetRunState, "/kks/set_run_state", callback_group=group)
         self.action_server = ActionServer(self, RunActivity, "/experiment/run_activity",
                                           execute_callback=self.execute_callback, goal_callback=self.goal_callback,
@@ -145,6 +153,9 @@ class ExperimentNode(Node):
     def rig_state_callback(self, msg: RigState) -> None:
         with self.lock:
             self.latest_rig = msg
+            if (_stamp_s(msg.header.stamp) >= self.run_end_s
+                    or msg.run_state in (RigState.RUN_FAULT, RigState.RUN_ESTOP)):
+                self.run_over.set()
             monitor, profile = self.monitor, self.profile
             if monitor is None or msg.run_state != RigState.RUN_RUNNING:
                 return
@@ -270,19 +281,21 @@ class ExperimentNode(Node):
             self.schedule_pub.publish(schedule)
             if not self.schedule_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10.0)):
                 return self._fail(goal_handle, "controllers did not acknowledge the setpoint schedule within 10 s")
+            end_s = t0 + profile.duration_s
             with self.lock:
                 self.t_start_s = t0
                 self.profile = profile
                 self.monitor = RunMonitor()
                 self.last_monitored_tick = -1
                 self.last_kinematics_s = -math.inf
+                self.run_end_s = end_s
+                self.run_over.clear()
             response = self._set_run_state(SetRunState.Request.RESUME, f"activity {profile.name}")
             if response is None or not response.success:
                 return self._fail(goal_handle, "the solver refused to run: "
                                   + (response.message if response else "/kks/set_run_state not available"))
             self.get_logger().info(f"running '{profile.name}' x{profile.cycles} ({profile.duration_s:.1f} s "
                                    f"simulated) from t = {t0:.3f} s")
-            end_s = t0 + profile.duration_s
             next_feedback = 0.0
             while True:
                 rig = self.latest_rig
@@ -307,7 +320,8 @@ class ExperimentNode(Node):
                         flexion_rad=self.latest_kinematics.tibiofemoral.flexion_rad,
                         sim_time_s=now_s - t0)
                     goal_handle.publish_feedback(fb)
-                time.sleep(0.002)
+                # wake at the run's end or fault, for feedback, and often enough to see a cancel
+                self.run_over.wait(timeout=max(0.0, min(next_feedback - time.monotonic(), 0.05)))
             self._set_run_state(SetRunState.Request.HOLD, "activity complete")
             goal_handle.succeed()
             return self._result(True, "activity complete", bag_path)
@@ -315,6 +329,7 @@ class ExperimentNode(Node):
             with self.lock:
                 self.monitor = None
                 self.t_start_s = math.nan
+                self.run_end_s = math.inf
             if recorder is not None:
                 self._stop_recorder(recorder)
 
@@ -395,10 +410,17 @@ class ExperimentNode(Node):
 def main(args=None) -> None:
     rclpy.init(args=args)
     node = None
+    executor = monitor_executor = monitor_thread = None
+    stop_monitor = threading.Event()
     try:
         node = ExperimentNode()
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
+        monitor_executor = lockstep_executor()
+        monitor_executor.add_node(node.monitor_node)
+        monitor_thread = threading.Thread(target=spin_until_shutdown, args=(monitor_executor,),
+                                          kwargs={"stop": stop_monitor}, name="monitor", daemon=True)
+        monitor_thread.start()
         executor.spin()
     except FlexionLoopConfigError as exc:
         print(f"experiment: {exc}", file=sys.stderr)
@@ -406,6 +428,15 @@ def main(args=None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if monitor_thread is not None:
+            stop_monitor.set()
+            monitor_thread.join(timeout=5.0)
+        if monitor_executor is not None:
+            monitor_executor.remove_node(node.monitor_node)
+            monitor_executor.shutdown()
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
+            node.monitor_node.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()

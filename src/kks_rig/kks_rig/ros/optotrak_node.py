@@ -26,21 +26,18 @@ from __future__ import annotations
 
 import math
 import pathlib
-import sys
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Point, Pose, Quaternion
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from knee_msgs.msg import (BodyStates, KneeKinematics, Marker, MotionCaptureFrame, PatellofemoralKinematics,
                            RigidBodyPose, TibiofemoralKinematics)
-
 from knee_solver.core.spatial import matrix_to_quat, quat_to_matrix
+from knee_solver.ros.spin import spin_lockstep_nodes
 
 from ..core.optotrak import (TRACKED_BODIES, OptotrakCamera, OptotrakConfigError, OptotrakRecording,
                              OptotrakStepper, load_optotrak_config)
@@ -214,18 +211,6 @@ class OptotrakNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = OptotrakNode()
-        rclpy.spin(node)
-    except (OptotrakConfigError, SpecimenUnavailable, InvalidParameterTypeException,
-            InvalidParameterValueException) as exc:
-        print(f"optotrak_node: {exc}", file=sys.stderr)
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_lockstep_nodes(lambda: [OptotrakNode()], "optotrak_node", args=args,
+                        config_errors=(OptotrakConfigError, SpecimenUnavailable, InvalidParameterTypeException,
+                                       InvalidParameterValueException))

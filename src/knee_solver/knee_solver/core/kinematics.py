@@ -64,6 +64,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 __all__ = [
     "AnatomicalFrames",
@@ -293,22 +294,58 @@ def joint_coordinates(T_world_A_anat, T_world_B_anat) -> np.ndarray:
     TB, single_b = _as_pose_batch("T_world_B_anat", T_world_B_anat)
     if TA.shape[0] != TB.shape[0]:
         raise ValueError(f"T_world_B_anat: batch {TB.shape[0]} does not match T_world_A_anat batch {TA.shape[0]}")
-    RA = TA[:, :3, :3]
-    RB = TB[:, :3, :3]
-    R = np.einsum("nji,njk->nik", RA, RB)  # R_A_B
-    alpha = np.arctan2(R[:, 0, 2], R[:, 2, 2])
-    beta = np.arctan2(-R[:, 1, 2], np.hypot(R[:, 1, 0], R[:, 1, 1]))
-    gamma = np.arctan2(R[:, 1, 0], R[:, 1, 1])
-    # translations along the joint axes, expressed in A's frame
-    H = np.einsum("nji,nj->ni", RA, TB[:, :3, 3] - TA[:, :3, 3])
-    e1 = np.broadcast_to(np.array([0.0, 1.0, 0.0]), H.shape)
-    e3 = R[:, :, 2]
-    e2 = np.cross(e1, e3)
-    e2 /= np.linalg.norm(e2, axis=1, keepdims=True)
-    basis = np.stack([e1, e2, e3], axis=2)  # columns e1 e2 e3
-    S = np.linalg.solve(basis, H[:, :, None])[:, :, 0]
-    out = np.column_stack([alpha, beta, gamma, S])
+    out = np.empty((TA.shape[0], 6))
+    _joint_coordinates_kernel(TA, TB, out)
     return out[0] if (single_a and single_b) else out
+
+
+@njit(cache=True)
+def _det3(a, b, c) -> float:
+    """a . (b x c) of three 3-vectors."""
+    return (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+            + a[2] * (b[0] * c[1] - b[1] * c[0]))
+
+
+@njit(cache=True)
+def _joint_coordinates_kernel(TA, TB, out) -> None:
+    """Grood-Suntay coordinates of each pose pair (see ``joint_coordinates``), into ``out`` (n, 6).
+
+    Compiled: the solver node reports the kinematics every control tick, where
+    the batched numpy form of these few 3x3 products cost about 0.3 ms a call.
+    """
+    R = np.empty((3, 3))
+    H = np.empty(3)
+    e1 = np.array([0.0, 1.0, 0.0])
+    e2 = np.empty(3)
+    e3 = np.empty(3)
+    col = np.empty(3)
+    for n in range(TA.shape[0]):
+        for i in range(3):
+            for k in range(3):
+                acc = 0.0
+                for j in range(3):
+                    acc += TA[n, j, i] * TB[n, j, k]
+                R[i, k] = acc   # R_A_B = R_A^T R_B
+            acc = 0.0
+            for j in range(3):
+                acc += TA[n, j, i] * (TB[n, j, 3] - TA[n, j, 3])
+            H[i] = acc         # B's origin from A's, in A's frame
+        out[n, 0] = np.arctan2(R[0, 2], R[2, 2])
+        out[n, 1] = np.arctan2(-R[1, 2], np.hypot(R[1, 0], R[1, 1]))
+        out[n, 2] = np.arctan2(R[1, 0], R[1, 1])
+        # translations along the joint axes e1 (A's y), e3 (B's z) and the floating e2 = e1 x e3
+        for i in range(3):
+            e3[i] = R[i, 2]
+        e2[0] = e3[2]
+        e2[1] = 0.0
+        e2[2] = -e3[0]
+        norm = np.sqrt(e2[0] * e2[0] + e2[2] * e2[2])
+        e2[0] /= norm
+        e2[2] /= norm
+        det = _det3(e1, e2, e3)   # H = S1 e1 + S2 e2 + S3 e3, by Cramer's rule
+        out[n, 3] = _det3(H, e2, e3) / det
+        out[n, 4] = _det3(e1, H, e3) / det
+        out[n, 5] = _det3(e1, e2, H) / det
 
 
 @dataclass(frozen=True)

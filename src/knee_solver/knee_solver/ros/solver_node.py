@@ -27,14 +27,11 @@ the run state.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -50,6 +47,7 @@ from ..core.lockstep import Command, LockstepBook
 from ..core.model import KneeModel, ModelOptions
 from ..core.specimen import SpecimenError, bundled_specimen_path, load_specimen
 from . import convert
+from .spin import spin_lockstep_nodes
 
 LOCKSTEP_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
                           history=HistoryPolicy.KEEP_LAST, depth=100)
@@ -57,6 +55,8 @@ STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=Durabi
                        history=HistoryPolicy.KEEP_LAST, depth=50)
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
                        history=HistoryPolicy.KEEP_LAST, depth=1)
+#: Wall time a tick may wait for answers before the solver re-sends it [s].
+REPUBLISH_AFTER_S = 0.1
 RUN_STATE_NAMES = {RigState.RUN_IDLE: "idle", RigState.RUN_RUNNING: "running", RigState.RUN_HOLD: "hold",
                    RigState.RUN_FAULT: "fault", RigState.RUN_ESTOP: "estop"}
 
@@ -382,9 +382,12 @@ class SolverNode(Node):
                 for channel in overdue:
                     self._fault(channel, ActuatorState.FAULT_WATCHDOG, reason)
                     self.book.unregister(channel)
-        # Re-send the current tick while waiting, for controllers that joined after it went out.
-        if self.run_state != RigState.RUN_RUNNING or not self.book.complete():
-            if now - self.last_republish > 0.1:
+        # Re-send the current tick while it waits, for controllers that joined after it went
+        # out; not a tick whose answers are merely in flight (that doubled the controllers' work).
+        waiting = (self.run_state != RigState.RUN_RUNNING
+                   or (not self.book.complete() and self.book.waited_s(now) > REPUBLISH_AFTER_S))
+        if waiting:
+            if now - self.last_republish > REPUBLISH_AFTER_S:
                 self.last_republish = now
                 self._publish_tick()  # same tick again (nothing advanced), for late joiners
 
@@ -469,17 +472,5 @@ class SolverNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SolverNode()
-        rclpy.spin(node)
-    except (SpecimenError, rg.RigConfigError, ValueError) as exc:
-        print(f"knee_solver: {exc}", file=sys.stderr)
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_lockstep_nodes(lambda: [SolverNode()], "knee_solver",
+                        config_errors=(SpecimenError, rg.RigConfigError, ValueError), args=args)

@@ -1,19 +1,24 @@
-"""The ``main()`` of an action-serving node: init, spin, clean shutdown.
+"""The ``main()`` of a node: init, spin, clean shutdown.
 
 Every long-work node of the lab (trial workers, laxity and calibration nodes,
 the study orchestrator) starts the same way: build the node, spin it on a
 multi-threaded executor so its action callbacks run while goals execute, turn
 a configuration error into a one-line message and exit status 2, and shut
-down quietly on Ctrl-C or an external shutdown.
+down quietly on Ctrl-C or an external shutdown (:func:`spin_node`).
+
+The nodes on the lockstep path (solver, controllers, camera) handle a
+message every control tick and do no long work in a callback; they spin on
+the C++ events executor instead (:func:`spin_lockstep_nodes`).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 
 
@@ -50,5 +55,80 @@ def spin_node(make_node: Callable[[], Node], prog: str, *, num_threads: int | No
         if executor is not None:
             executor.shutdown()
         if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+#: Environment variable choosing the executor of the lockstep nodes (solver,
+#: controllers, camera): ``events`` (default) or ``single_threaded``.
+EXECUTOR_ENV = "KNEESIM_EXECUTOR"
+EXECUTOR_CHOICES = ("events", "single_threaded")
+
+
+def lockstep_executor():
+    """The executor of a node on the lockstep path, which handles a message every tick.
+
+    rclpy's ``SingleThreadedExecutor`` rebuilds its wait set in Python on every
+    wait, at a cost that grows with the node's entities (parameter services,
+    QoS event handlers, timers): in the distributed deep knee bend it was 28 %
+    of the solver's busy time and 65 % of each controller's. The events
+    executor (``rclpy.experimental.EventsExecutor``, in rclpy since Jazzy's
+    7.1.4) dispatches in C++. ``KNEESIM_EXECUTOR=single_threaded`` picks the
+    Python one; an rclpy without the events executor gets it too.
+    """
+    choice = os.environ.get(EXECUTOR_ENV, "events") or "events"
+    if choice not in EXECUTOR_CHOICES:
+        raise ValueError(f"environment variable {EXECUTOR_ENV}: must be one of {', '.join(EXECUTOR_CHOICES)}, "
+                         f"got {choice!r}")
+    if choice == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def spin_until_shutdown(executor, context=None, stop=None) -> None:
+    """Run ``executor`` until its context shuts down (Ctrl-C, SIGTERM, ``rclpy.shutdown``)
+    or ``stop`` (a ``threading.Event``, optional) is set.
+
+    ``spin_once`` in a loop rather than ``spin()``: the events executor's
+    ``spin()`` of rclpy 7.1.6 ran none of a node's timers here (a controller's
+    registration timer never fired) and ignored SIGINT; its ``spin_once`` runs
+    them.
+    """
+    while rclpy.ok(context=context) and not (stop is not None and stop.is_set()):
+        executor.spin_once(timeout_sec=0.1)
+
+
+def spin_lockstep_nodes(make_nodes: Callable[[], list[Node]], prog: str, *,
+                        config_errors: tuple[type[BaseException], ...] = (ValueError,), args=None) -> None:
+    """Run the nodes ``make_nodes()`` builds on one :func:`lockstep_executor` until shutdown.
+
+    Configuration errors (``config_errors``) print ``<prog>: <message>`` and exit
+    with status 2; Ctrl-C and an external shutdown end quietly.
+    """
+    rclpy.init(args=args)
+    nodes: list[Node] = []
+    executor = None
+    try:
+        executor = lockstep_executor()
+        for node in make_nodes():
+            nodes.append(node)
+            executor.add_node(node)
+        spin_until_shutdown(executor)
+    except config_errors as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        raise SystemExit(2)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if executor is not None:
+            for node in nodes:
+                executor.remove_node(node)
+            executor.shutdown()
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
