@@ -2102,6 +2102,16 @@ class KneeModel:
     def _mechanical_energy(self) -> float:
         return self._kinetic_energy() + self._gravity_potential() - float(np.sum(self.work)) - self._energy0
 
+    def actuator_outputs(self) -> dict:
+        """Per channel (``rig.CHANNELS``): position, velocity, load (the actuator's force or
+        torque), command and mode; the ``actuators`` entry of :meth:`outputs`, alone and cheap."""
+        load = np.zeros(7)
+        Q = np.zeros(7)
+        rg.actuator_generalized_forces(self.rig, self.mode, self.q, self.qd, self.act, Q, load)
+        return {name: {"position": float(self.q[j]), "velocity": float(self.qd[j]), "load": float(load[j]),
+                       "command": float(self.command[j]), "mode": rg.MODES[int(self.mode[j])]}
+                for j, name in enumerate(rg.CHANNELS)}
+
     def outputs(self, *, detail: bool = True) -> dict:
         """Everything reported at the current state (SI units, world frame, sides named).
 
@@ -2120,18 +2130,13 @@ class KneeModel:
         """
         R, p, v, w = self.body_states()
         T = np.stack([_pose(R[b], p[b]) for b in range(B.N_BODIES)])
-        load = np.zeros(7)
-        Q = np.zeros(7)
-        rg.actuator_generalized_forces(self.rig, self.mode, self.q, self.qd, self.act, Q, load)
         out = {
             "time_s": float(self.clock[0]),
             "side": self.side,
             "T_world_body": T,
             "tibiofemoral": kin.tibiofemoral_kinematics(T[FEMUR], T[TIBIA], self.frames),
             "patellofemoral": kin.patellofemoral_kinematics(T[FEMUR], T[PATELLA], self.frames, T[TIBIA]),
-            "actuators": {name: {"position": float(self.q[j]), "velocity": float(self.qd[j]),
-                                 "load": float(load[j]), "command": float(self.command[j]),
-                                 "mode": rg.MODES[int(self.mode[j])]} for j, name in enumerate(rg.CHANNELS)},
+            "actuators": self.actuator_outputs(),
         }
         if not detail:
             return out

@@ -236,23 +236,24 @@ class SolverNode(Node):
         t_s = self._sim_time_s()
         detail_due = self.tick % max(1, self.config.detail_every_ticks) == 0
         status_due = self.tick % max(1, self.config.status_every_ticks) == 0
-        out = self.model.outputs(detail=detail_due or status_due)
+        # The lockstep request first: the controllers compute their answers while this
+        # node computes and publishes the rest of the tick's state.
         m = self.model
+        actuators = m.actuator_outputs()
         cell = rg.load_cell_load(m.rig, m.mode, m.q, m.qd, self.qdd, m.act, self.carriage_inertia)
         for j, name in enumerate(rg.CHANNELS):
             # load: the cell between carriage and fixture; output: the actuator's own force
-            out["actuators"][name]["output"] = out["actuators"][name]["load"]
-            out["actuators"][name]["load"] = float(cell[j])
-        self._check_limits(out["actuators"])
+            actuators[name]["output"] = actuators[name]["load"]
+            actuators[name]["load"] = float(cell[j])
+        self._check_limits(actuators)
         stamp = convert.time_msg(t_s)
-        self.clock_pub.publish(Clock(clock=stamp))
         rig = RigState(tick=self.tick, control_period_s=self.config.control_period_s, run_state=self.run_state,
                        fault_reason=self.fault_reason)
         rig.header.stamp = stamp
         rig.header.frame_id = "rig"
         safe = self.run_state in (RigState.RUN_FAULT, RigState.RUN_ESTOP)
         for name in rg.CHANNELS:
-            values = dict(out["actuators"][name])
+            values = dict(actuators[name])
             values["load"] -= self.tare.get(name, 0.0)       # tared load cell
             values["output"] -= self.tare.get(name, 0.0)
             values["command"] -= self.tare.get(name, 0.0)
@@ -261,6 +262,8 @@ class SolverNode(Node):
                 name, values, setpoint=self.setpoints[name], output=values["output"], fault=fault,
                 fault_reason=reason, safe=safe and name in self.actuated))
         self.rig_pub.publish(rig)
+        self.clock_pub.publish(Clock(clock=stamp))
+        out = m.outputs(detail=detail_due or status_due)
         R, p, v, w = self.model.body_states()
         self.bodies_pub.publish(convert.body_states_msg(out["T_world_body"], v, w, t_s=t_s))
         self.kinematics_pub.publish(convert.kinematics_msg(out["tibiofemoral"], out["patellofemoral"],
