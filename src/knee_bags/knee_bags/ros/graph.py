@@ -7,6 +7,7 @@ import signal
 from typing import Sequence
 
 import rclpy
+import rclpy.executors
 
 from rclpy.duration import Duration
 from rclpy.signals import SignalHandlerOptions
@@ -35,6 +36,19 @@ def init_ros(args: Sequence[str] | None) -> None:
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.SIGINT)
     signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def events_executor():
+    """rclpy's C++ events executor (rclpy >= 7.1.4), else the single-threaded one.
+
+    A recorder takes every message of the run: on the Python executor, rebuilding
+    the wait set for each took half of its time and it fell behind a deep knee bend.
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        return rclpy.executors.SingleThreadedExecutor()
+    return EventsExecutor()
 
 
 def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:

@@ -35,7 +35,7 @@ from knee_bags.core.cdr import header_stamp_ns
 from knee_bags.core.cli import RecordOptions, build_parser, load_provenance_file, record_options
 from knee_bags.core.msgdefs import MessageDefinitions
 
-from .graph import Terminated, init_ros, bag_qos, message_class, subscription_qos, split_ros_args
+from .graph import Terminated, events_executor, init_ros, bag_qos, message_class, subscription_qos, split_ros_args
 
 
 class RecorderNode(Node):
@@ -174,13 +174,20 @@ class RecorderNode(Node):
 def run(options: RecordOptions, *, args: Sequence[str] | None = None) -> int:
     """Record until SIGINT/SIGTERM; return the exit code."""
     init_ros(args)
-    node = None
+    node = executor = None
     try:
         node = RecorderNode(options)
-        rclpy.spin(node)
+        executor = events_executor()
+        executor.add_node(node)
+        while rclpy.ok():
+            # spin_once in a loop: the events executor's spin() ran no timers here (rclpy 7.1.6)
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException, Terminated):
         pass
     finally:
+        if executor is not None:
+            executor.remove_node(node)
+            executor.shutdown()
         if node is not None:
             node.close()
             node.destroy_node()
