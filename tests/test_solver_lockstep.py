@@ -105,9 +105,10 @@ def test_two_runs_with_the_same_configuration_give_identical_kinematics(launch, 
 
 
 def test_composed_and_distributed_runs_agree(launch, graph):
-    """The same nodes in one process give the same ticks as separate processes."""
+    """The same nodes in one process give the same ticks as separate processes, on either executor."""
     from knee_msgs.msg import KneeKinematics
     from knee_solver.ros.solver_node import STATE_QOS
+    from knee_solver.ros.spin import EXECUTOR_ENV
 
     def run(start):
         kinematics = graph.collect(KneeKinematics, "/knee/kinematics", STATE_QOS)
@@ -125,17 +126,42 @@ def test_composed_and_distributed_runs_agree(launch, graph):
         solver, controllers = start_rig(launch)
         return [solver, *controllers.values()]
 
-    def composed():
-        proc = launch("kks_rig", "composed_rig", "--ros-args", "-p", "watchdog_timeout_s:=1.0")
+    def composed(env=None):
+        proc = launch("kks_rig", "composed_rig", "--ros-args", "-p", "watchdog_timeout_s:=1.0", env=env)
         proc.wait_for_output("composed:", timeout_s=MODEL_BUILD_TIMEOUT_S)
         proc.wait_for_output("joined lockstep", timeout_s=60)
         graph.spin_until(lambda: proc.output().count("joined lockstep") >= len(CONTROLLERS), timeout_s=60,
                          what="all composed controllers joined")
         return [proc]
 
+    def composed_on_the_python_executor():
+        return composed(env={EXECUTOR_ENV: "single_threaded"})
+
     a = run(distributed)
     b = run(composed)
-    common = sorted(set(a) & set(b))
-    assert len(common) >= 25
-    for tick in common:
-        assert a[tick] == b[tick], f"composed and distributed differ at tick {tick}"
+    c = run(composed_on_the_python_executor)
+    for other, what in ((b, "composed"), (c, "composed on rclpy's Python executor")):
+        common = sorted(set(a) & set(other))
+        assert len(common) >= 25, what
+        for tick in common:
+            assert a[tick] == other[tick], f"{what} and distributed differ at tick {tick}"
+
+
+def test_lockstep_nodes_spin_on_the_events_executor_unless_asked_otherwise(monkeypatch):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
+    from knee_solver.ros.spin import EXECUTOR_ENV, lockstep_executor
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        monkeypatch.delenv(EXECUTOR_ENV, raising=False)
+        assert isinstance(lockstep_executor(context), type(EventsExecutor(context=context)))
+        monkeypatch.setenv(EXECUTOR_ENV, "single_threaded")
+        assert isinstance(lockstep_executor(context), SingleThreadedExecutor)
+        monkeypatch.setenv(EXECUTOR_ENV, "fast")
+        with pytest.raises(ValueError, match=f"{EXECUTOR_ENV}: must be one of events, single_threaded, got 'fast'"):
+            lockstep_executor(context)
+    finally:
+        rclpy.shutdown(context=context)

@@ -65,7 +65,7 @@ EXECUTOR_ENV = "KNEESIM_EXECUTOR"
 EXECUTOR_CHOICES = ("events", "single_threaded")
 
 
-def lockstep_executor():
+def lockstep_executor(context=None):
     """The executor of a node on the lockstep path, which handles a message every tick.
 
     rclpy's ``SingleThreadedExecutor`` rebuilds its wait set in Python on every
@@ -86,8 +86,8 @@ def lockstep_executor():
         except ImportError:
             pass
         else:
-            return EventsExecutor()
-    return SingleThreadedExecutor()
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 def spin_until_shutdown(executor, context=None, stop=None) -> None:
