@@ -293,8 +293,8 @@ def test_pf_squat_with_the_chapter5_loads_holds_the_prescribed_tibiofemoral_flex
     flex = [0.0, 30.0, 60.0, 90.0, 120.0]
     o = TrialRunner().run(parse_request(specimen="ps_tka", protocol={
         "type": "pf_squat", "flexion_deg": flex, "quadriceps_n": 2000.0, "compression_n": 720.0},
-        outputs=["tf_flexion_rad", "pf_flexion_rad", "pf_tilt_lateral_rad", "pf_normal_force_n",
-                 "pf_lateral_force_n", "pf_contact_area_m2", "pf_peak_pressure_pa"]))
+        outputs=["tf_flexion_rad", "pf_flexion_rad", "pf_flexion_to_tibia_rad", "pf_tilt_lateral_rad",
+                 "pf_normal_force_n", "pf_lateral_force_n", "pf_contact_area_m2", "pf_peak_pressure_pa"]))
     assert o.status == "ok", o.message
     out = o.as_dict()
     # the patellofemoral contact carries the extensor load (measured: 1.1-3.4 kN, growing with flexion),
@@ -313,6 +313,10 @@ def test_pf_squat_with_the_chapter5_loads_holds_the_prescribed_tibiofemoral_flex
     ratio = pf[1:] / tf[1:]
     assert np.all((ratio > 0.45) & (ratio < 0.9)), ratio
     assert np.all(np.abs(tilt) < 15.0), tilt
+    # relative to the tibia the patella extends as the knee flexes: in the sagittal plane its
+    # flexion to the tibia is its flexion to the femur less the knee's
+    pf_tibia = np.degrees(out["pf_flexion_to_tibia_rad"])
+    np.testing.assert_allclose(pf_tibia, pf - tf, atol=3.0)
 
 
 @pytest.mark.parametrize("protocol, field", [

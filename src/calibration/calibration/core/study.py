@@ -34,7 +34,6 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import subprocess
 import time
 from collections.abc import Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor
@@ -45,6 +44,7 @@ from typing import Any
 
 import numpy as np
 import yaml
+from knee_solver.revision import git_revision
 
 from . import calibrate as cal
 from .cost import CostSpec, LaxityCost, evaluate_curves, residuals
@@ -220,17 +220,6 @@ def available_workers() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:
         return max(1, os.cpu_count() or 1)
-
-
-def git_revision() -> str:
-    """Git revision of this source tree (``unknown`` outside a checkout)."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PACKAGE_DIR, capture_output=True, text=True, timeout=10)
-        if out.returncode == 0 and out.stdout.strip():
-            return out.stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return "unknown"
 
 
 def costs_for(study: CalibrationStudy, experiment: list[Curve]) -> dict[str, LaxityCost]:

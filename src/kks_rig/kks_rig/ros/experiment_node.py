@@ -46,6 +46,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from knee_msgs.action import RunActivity
 from knee_msgs.msg import ActuatorSetpoint, ActuatorState, KneeKinematics, NamedValue, RigState, ActuatorSchedule
 from knee_msgs.srv import SetRunState
+from knee_solver.revision import git_revision
 from knee_solver.ros.spin import lockstep_executor, spin_until_shutdown
 
 from ..core.activity import ActivityError, load_activity
@@ -81,17 +82,6 @@ def _quadriceps_moment_arm_m(profile) -> float:
     while isinstance(wave, Scaled):
         wave = wave.inner
     return wave.moment_arm_m if isinstance(wave, FlexionFeedforward) else 0.0
-
-
-def software_revision() -> str:
-    """git revision of the checkout this code runs from, or 'unknown'."""
-    try:
-        here = Path(__file__).resolve().parent
-        out = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty", "--abbrev=12"],
-                             capture_output=True, text=True, timeout=5)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 class ExperimentNode(Node):
@@ -394,7 +384,7 @@ class ExperimentNode(Node):
         optotrak = Path(__file__).resolve().parents[1] / "config" / "optotrak.yaml"
         description = {
             "run_id": bag.name, "activity": profile.name, "seed": int(goal.seed),
-            "software_revision": software_revision(),
+            "software_revision": git_revision(),
             "configs": {"specimen": str(specimen_dir / "specimen.yaml"), "rig": str(rig_file),
                         "activity": str(activity_file),
                         "controllers": str(self.get_parameter("controller_config").value or default_config_path()),

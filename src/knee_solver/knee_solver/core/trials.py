@@ -496,7 +496,7 @@ def _laxity(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return out
 
 
-PF_OUTPUTS = ("pf_flexion_rad", "pf_tilt_lateral_rad", "pf_spin_lateral_rad", "pf_shift_lateral_m",
+PF_OUTPUTS = ("pf_flexion_rad", "pf_flexion_to_tibia_rad", "pf_tilt_lateral_rad", "pf_spin_lateral_rad", "pf_shift_lateral_m",
               "tf_flexion_rad", "pf_normal_force_n", "pf_lateral_force_n", "pf_contact_area_m2",
               "pf_peak_pressure_pa")
 #: tendon bundles measured by ``pf_squat`` -> output prefix
@@ -693,7 +693,9 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     femur (re-oriented at every flexion angle). The VMO's own tendon path
     and its wrap over the trochlea are not modelled.
 
-    Outputs over flexion: ``pf_flexion_rad``, ``pf_tilt_lateral_rad``,
+    Outputs over flexion: ``pf_flexion_rad`` (relative to the femur, as the seed's
+    chapter 8 reports it), ``pf_flexion_to_tibia_rad`` (relative to the tibia, as its
+    chapter 5 does, after Komistek et al. 2000), ``pf_tilt_lateral_rad``,
     ``pf_spin_lateral_rad``, ``pf_shift_lateral_m``, ``tf_flexion_rad``; the
     patellofemoral contact's ``pf_normal_force_n`` (sum of pressure times
     area), ``pf_lateral_force_n`` (the femoral component's force on the
@@ -807,6 +809,7 @@ def _pf_squat(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
                                          f"model_options.hold_moment_limit_n_m) did not hold it against the "
                                          f"quadriceps and compression loads")
         cols["pf_flexion_rad"][i] = pf.flexion_rad[0]
+        cols["pf_flexion_to_tibia_rad"][i] = pf.flexion_to_tibia_rad[0]
         cols["pf_tilt_lateral_rad"][i] = pf.tilt_lateral_rad[0]
         cols["pf_spin_lateral_rad"][i] = pf.spin_lateral_rad[0]
         cols["pf_shift_lateral_m"][i] = pf.shift_lateral_m[0]

@@ -14,31 +14,16 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from knee_solver.revision import git_revision
+
 from .study import StudyInterrupted
 
 __all__ = ["git_revision", "main", "run_file", "write_provenance"]
-
-
-def git_revision() -> str:
-    """HEAD of the checkout this package runs from, ``-dirty`` if tracked files differ from it;
-    ``unknown`` outside a git checkout. Taken when a study starts: a commit made while it runs
-    is not the code it ran."""
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, cwd=here)
-        if out.returncode != 0:
-            return "unknown"
-        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                                text=True, timeout=10, cwd=here)
-        return out.stdout.strip() + ("-dirty" if status.returncode == 0 and status.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def _previous_runs(path: Path) -> list[dict]:

@@ -24,6 +24,7 @@ trial:
     compression_n: 720.0
   outputs:
   - pf_flexion_rad
+  - pf_flexion_to_tibia_rad
   - pf_tilt_lateral_rad
   - pf_spin_lateral_rad
   - pf_shift_lateral_m
