@@ -165,3 +165,12 @@ def test_lockstep_nodes_spin_on_the_events_executor_unless_asked_otherwise(monke
             lockstep_executor(context)
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_a_lockstep_node_refuses_an_unknown_executor_naming_the_variable(launch):
+    from knee_solver.ros.spin import EXECUTOR_ENV
+
+    node = launch("kks_rig", "hip_is_controller", env={EXECUTOR_ENV: "fast"})
+    assert node.popen.wait(timeout=60) == 2
+    assert f"controller: environment variable {EXECUTOR_ENV}: must be one of events, single_threaded, got 'fast'" \
+        in node.output()

@@ -15,20 +15,18 @@ Works the same against ``ros2 bag play`` of a recorded run.
 
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Point, Pose
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from knee_msgs.msg import BodyStates, ContactState, LigamentState
+from knee_solver.ros.spin import spin_lockstep_nodes
 
 from ..core.live_view import contact_marker_scale_m, fibre_segments_world, strain_colour
 
@@ -168,17 +166,5 @@ class LiveViewNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = LiveViewNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, OSError) as exc:
-        print(f"live_view: {exc}", file=sys.stderr)
-        raise SystemExit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    # 200 body states a simulated second: the events executor, as the other tick-rate nodes
+    spin_lockstep_nodes(lambda: [LiveViewNode()], "live_view", config_errors=(ValueError, OSError), args=args)

@@ -6,9 +6,10 @@ multi-threaded executor so its action callbacks run while goals execute, turn
 a configuration error into a one-line message and exit status 2, and shut
 down quietly on Ctrl-C or an external shutdown (:func:`spin_node`).
 
-The nodes on the lockstep path (solver, controllers, camera) handle a
-message every control tick and do no long work in a callback; they spin on
-the C++ events executor instead (:func:`spin_lockstep_nodes`).
+The nodes that take a message every control tick (solver, controllers,
+camera, live view, the experiment node's monitor) do no long work in a
+callback; they spin on the C++ events executor instead
+(:func:`spin_lockstep_nodes`, :func:`lockstep_executor`).
 """
 
 from __future__ import annotations
@@ -60,9 +61,13 @@ def spin_node(make_node: Callable[[], Node], prog: str, *, num_threads: int | No
 
 
 #: Environment variable choosing the executor of the lockstep nodes (solver,
-#: controllers, camera): ``events`` (default) or ``single_threaded``.
+#: controllers, camera, live view): ``events`` (default) or ``single_threaded``.
 EXECUTOR_ENV = "KNEESIM_EXECUTOR"
 EXECUTOR_CHOICES = ("events", "single_threaded")
+
+
+class ExecutorChoiceError(ValueError):
+    """``KNEESIM_EXECUTOR`` names no executor."""
 
 
 def lockstep_executor(context=None):
@@ -78,7 +83,7 @@ def lockstep_executor(context=None):
     """
     choice = os.environ.get(EXECUTOR_ENV, "events") or "events"
     if choice not in EXECUTOR_CHOICES:
-        raise ValueError(f"environment variable {EXECUTOR_ENV}: must be one of {', '.join(EXECUTOR_CHOICES)}, "
+        raise ExecutorChoiceError(f"environment variable {EXECUTOR_ENV}: must be one of {', '.join(EXECUTOR_CHOICES)}, "
                          f"got {choice!r}")
     if choice == "events":
         try:
@@ -107,8 +112,9 @@ def spin_lockstep_nodes(make_nodes: Callable[[], list[Node]], prog: str, *,
                         config_errors: tuple[type[BaseException], ...] = (ValueError,), args=None) -> None:
     """Run the nodes ``make_nodes()`` builds on one :func:`lockstep_executor` until shutdown.
 
-    Configuration errors (``config_errors``) print ``<prog>: <message>`` and exit
-    with status 2; Ctrl-C and an external shutdown end quietly.
+    Configuration errors (``config_errors``, and a bad ``KNEESIM_EXECUTOR``) print
+    ``<prog>: <message>`` and exit with status 2; Ctrl-C and an external shutdown
+    end quietly.
     """
     rclpy.init(args=args)
     nodes: list[Node] = []
@@ -119,7 +125,7 @@ def spin_lockstep_nodes(make_nodes: Callable[[], list[Node]], prog: str, *,
             nodes.append(node)
             executor.add_node(node)
         spin_until_shutdown(executor)
-    except config_errors as exc:
+    except (ExecutorChoiceError, *config_errors) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         raise SystemExit(2)
     except (KeyboardInterrupt, ExternalShutdownException):
