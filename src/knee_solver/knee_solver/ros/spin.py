@@ -39,23 +39,32 @@ def spin_node(make_node: Callable[[], Node], prog: str, *, num_threads: int | No
     config_errors : tuple of exception types
         Errors reported as ``<prog>: <message>`` with exit status 2.
     """
+    _run_nodes(lambda: [make_node()], prog, lambda: MultiThreadedExecutor(num_threads=num_threads),
+               lambda executor: executor.spin(), config_errors, args)
+
+
+def _run_nodes(make_nodes, prog, make_executor, spin, config_errors, args) -> None:
+    """init; add ``make_nodes()`` to ``make_executor()``; ``spin(executor)``; clean shutdown."""
     rclpy.init(args=args)
-    node = None
+    nodes: list[Node] = []
     executor = None
     try:
-        node = make_node()
-        executor = MultiThreadedExecutor(num_threads=num_threads)
-        executor.add_node(node)
-        executor.spin()
-    except config_errors as exc:
+        executor = make_executor()
+        for node in make_nodes():
+            nodes.append(node)
+            executor.add_node(node)
+        spin(executor)
+    except (ExecutorChoiceError, *config_errors) as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         raise SystemExit(2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if executor is not None:
+            for node in nodes:
+                executor.remove_node(node)
             executor.shutdown()
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
 
@@ -116,25 +125,4 @@ def spin_lockstep_nodes(make_nodes: Callable[[], list[Node]], prog: str, *,
     ``<prog>: <message>`` and exit with status 2; Ctrl-C and an external shutdown
     end quietly.
     """
-    rclpy.init(args=args)
-    nodes: list[Node] = []
-    executor = None
-    try:
-        executor = lockstep_executor()
-        for node in make_nodes():
-            nodes.append(node)
-            executor.add_node(node)
-        spin_until_shutdown(executor)
-    except (ExecutorChoiceError, *config_errors) as exc:
-        print(f"{prog}: {exc}", file=sys.stderr)
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None:
-            for node in nodes:
-                executor.remove_node(node)
-            executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    _run_nodes(make_nodes, prog, lockstep_executor, spin_until_shutdown, config_errors, args)
