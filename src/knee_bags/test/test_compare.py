@@ -127,3 +127,40 @@ def test_mismatches_give_clear_errors():
         cmp.compare_runs(_dkb(110.0, activity=''), _dkb(110.0, activity=''))
     with pytest.raises(ComparisonError, match='strictly increasing'):
         Trajectory(np.array([0.0, 0.0, 1.0]), {}, 'gait')
+
+
+def test_the_activity_window_fixes_the_cycle_however_much_of_the_run_was_recorded():
+    """A recording that starts 3 ticks late and runs 2 ticks past the activity's end puts the
+    same instants at other cycle phases: the deep knee bend's TF flexion (compared at equal
+    cycle phase) then differs from the full recording's. With the activity's window the phases,
+    and so the comparison, are the same. (The knee rests at 10 deg for the first and last 2 %
+    of the cycle, as it does while homing, so the late start loses no flexion.)"""
+    def bend(peak_deg, t):
+        phase = t / 10.0
+        rise = np.clip((phase - 0.02) / 0.48, 0.0, 1.0)
+        fall = np.clip((0.98 - phase) / 0.48, 0.0, 1.0)
+        return (10.0 + (peak_deg - 10.0) * np.where(phase <= 0.5, rise, fall)) * DEG
+
+    t = np.linspace(0.0, 10.0, 401)
+    dt = t[1] - t[0]
+    exp = Trajectory(t, {'tf.flexion': bend(110.0, t)}, 'deep_knee_bend', 'experiment')
+    full = Trajectory(t, {'tf.flexion': bend(100.0, t)}, 'deep_knee_bend', 'model')
+    t_late = np.concatenate([t[3:], t[-1] + dt * np.arange(1, 3)])
+    clipped = Trajectory(t_late, {'tf.flexion': bend(100.0, t_late)}, 'deep_knee_bend', 'model')
+    windowed = Trajectory(t_late[:-2], {'tf.flexion': bend(100.0, t_late[:-2])}, 'deep_knee_bend', 'model',
+                          window_s=(t[0], t[-1]))
+    reference = cmp.compare_runs(full, exp).rms['tf.flexion']
+    assert cmp.compare_runs(clipped, exp).rms['tf.flexion'] != pytest.approx(reference, abs=1e-3)
+    assert cmp.compare_runs(windowed, exp).rms['tf.flexion'] == pytest.approx(reference, abs=1e-9)
+    np.testing.assert_allclose(windowed.phase, full.phase[3:])
+    with pytest.raises(ComparisonError, match='window_s'):
+        Trajectory(t, {'tf.flexion': bend(100.0, t)}, window_s=(1.0, 1.0))
+
+
+def test_the_activity_window_is_read_from_the_provenance_extra():
+    from knee_bags.core.bagio import RunProvenance
+    run = RunProvenance(run_id='r', activity='deep_knee_bend', seed=1, software_revision='x',
+                        extra={'activity_start_s': '0.005', 'activity_end_s': '23.005'})
+    assert cmp.activity_window_s(run) == (0.005, 23.005)
+    assert cmp.activity_window_s(RunProvenance(run_id='r', activity='', seed=None, software_revision='')) is None
+    assert cmp.activity_window_s(None) is None

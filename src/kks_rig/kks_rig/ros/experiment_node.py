@@ -242,11 +242,11 @@ class ExperimentNode(Node):
         recorder = None
         bag_path = ""
         try:
-            if goal.record:
-                bag_path, recorder = self._start_recorder(goal, profile)
-            rig = self.latest_rig
+            rig = self.latest_rig   # the rig is idle: its time stands still until the run resumes
             period = rig.control_period_s
             t0 = _stamp_s(rig.header.stamp) + period
+            if goal.record:
+                bag_path, recorder = self._start_recorder(goal, profile, (t0, t0 + profile.duration_s))
             schedules = profile.setpoint_schedules(t_start_s=t0)
             if profile.flexion_loop_channels:
                 schedules[TARGET_NAME] = profile.target_schedule("flexion_rad", t_start_s=t0)
@@ -344,11 +344,11 @@ class ExperimentNode(Node):
         return result
 
     # ---------------------------------------------------------------- recording
-    def _start_recorder(self, goal, profile):
+    def _start_recorder(self, goal, profile, window_s: tuple[float, float]):
         stamp = time.strftime("%Y%m%d-%H%M%S")
         bag = Path(goal.bag_path) if goal.bag_path else self.bag_dir / f"{profile.name}_{stamp}"
         bag.parent.mkdir(parents=True, exist_ok=True)
-        provenance = self._provenance(goal, profile, bag)
+        provenance = self._provenance(goal, profile, bag, window_s)
         argv = ["ros2", "run", "knee_bags", "recorder", "-o", str(bag), "--use-sim-time", "--stamp-source",
                 "header", "--provenance", str(provenance), *self.record_topics]
         log = open(str(bag) + ".recorder.log", "wb")
@@ -372,7 +372,7 @@ class ExperimentNode(Node):
         except (ProcessLookupError, subprocess.TimeoutExpired):
             os.killpg(proc.pid, signal.SIGKILL)
 
-    def _provenance(self, goal, profile, bag: Path) -> Path:
+    def _provenance(self, goal, profile, bag: Path, window_s: tuple[float, float]) -> Path:
         from knee_solver.core.rig import default_rig_config_path
         from knee_solver.ros.solver_node import resolve_specimen_path
         from ..core.channels import default_config_path
@@ -390,7 +390,10 @@ class ExperimentNode(Node):
                         "controllers": str(self.get_parameter("controller_config").value or default_config_path()),
                         "optotrak": str(optotrak)},
             "meshes": sorted(str(p) for p in (specimen_dir / "meshes").glob("*")),
-            "extra": {"specimen_dir": str(specimen_dir), "cycles": str(profile.cycles)},
+            # the activity's simulation-time window: comparisons take its cycle from it
+            # (knee_bags.core.compare.activity_window_s), not from the first and last samples
+            "extra": {"specimen_dir": str(specimen_dir), "cycles": str(profile.cycles),
+                      "activity_start_s": repr(window_s[0]), "activity_end_s": repr(window_s[1])},
         }
         path = Path(tempfile.mkdtemp(prefix="kneesim-run-")) / "provenance.yaml"
         path.write_text(yaml.safe_dump(description, sort_keys=False))

@@ -2,8 +2,12 @@
 
 Sampling rules
 --------------
-Each run is one activity cycle; its cycle phase is
-``(t - t_first) / (t_last - t_first)`` over the samples in the bag.
+Each run is one activity cycle; its cycle phase is ``(t - t_start) / (t_end -
+t_start)``. A bag that records its activity's window (provenance ``extra``
+``activity_start_s`` and ``activity_end_s``, simulation time, written by the
+experiment node) gives ``t_start`` and ``t_end``, and samples outside it are
+dropped. Otherwise they are the first and last samples in the bag, which move
+with when the recorder matched the publisher and when the rig stopped.
 
 **Gait** (``activity='gait'``): both runs are sampled at every 5 % of their own
 cycle phase, 0 %, 5 %, ..., 100 % (21 samples), by linear interpolation.
@@ -72,12 +76,18 @@ class Trajectory:
         ``deep_knee_bend`` or ``gait`` ('' if unknown).
     name : str
         Run or specimen name used in tables.
+    window_s : (float, float), optional
+        Start and end of the activity cycle, in the time base of ``time_s``.
+        The cycle phase runs from 0 to 1 over it. None: from the first to the
+        last sample, which for a recorded run depends on when the recorder
+        matched the publisher and when the rig stopped.
     """
 
     time_s: np.ndarray
     values: Mapping[str, np.ndarray]
     activity: str = ''
     name: str = ''
+    window_s: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         time_s = np.ascontiguousarray(self.time_s, dtype=np.float64)
@@ -96,13 +106,19 @@ class Trajectory:
                 raise ComparisonError(f'{self.name or "run"}: channel {key} has non-finite '
                                       'values')
             values[key] = array
+        if self.window_s is not None:
+            start, end = (float(v) for v in self.window_s)
+            if not (math.isfinite(start) and math.isfinite(end) and end > start):
+                raise ComparisonError(f'{self.name or "run"}: window_s must be finite with end > start, '
+                                      f'got {self.window_s}')
+            object.__setattr__(self, 'window_s', (start, end))
         object.__setattr__(self, 'time_s', time_s)
         object.__setattr__(self, 'values', values)
 
     @property
     def phase(self) -> np.ndarray:
-        """Cycle phase, shape (n,), in [0, 1]."""
-        return cycle_phase(self.time_s)
+        """Cycle phase, shape (n,): over ``window_s`` if given, else from the first to the last sample."""
+        return cycle_phase(self.time_s, self.window_s)
 
 
 @dataclass(frozen=True)
@@ -128,21 +144,24 @@ class Samples:
 # --------------------------------------------------------------------------- sampling
 
 
-def cycle_phase(time_s: np.ndarray) -> np.ndarray:
+def cycle_phase(time_s: np.ndarray, window_s: tuple[float, float] | None = None) -> np.ndarray:
     """Cycle phase ``(t - t0) / (t_end - t0)``.
 
     Parameters
     ----------
     time_s : ndarray, shape (n,), float64, s
         Increasing times, n >= 2.
+    window_s : (float, float), optional
+        ``(t0, t_end)``; default the first and last of ``time_s``.
 
     Returns
     -------
     ndarray, shape (n,), float64
-        Phase in [0, 1].
+        Phase, in [0, 1] for times inside the window.
     """
     t = np.asarray(time_s, dtype=np.float64)
-    return (t - t[0]) / (t[-1] - t[0])
+    t0, t_end = (t[0], t[-1]) if window_s is None else window_s
+    return (t - t0) / (t_end - t0)
 
 
 def flexion_grid(lower_rad: float, upper_rad: float, step_rad: float) -> np.ndarray:
@@ -677,12 +696,39 @@ def load_trajectory(path: os.PathLike | str, *, kinematics_topic: str | None = N
     # channels the source does not provide are NaN throughout (e.g. imported experiments)
     values = {k: v for k, v in values.items() if np.isfinite(v).any()}
     provenance = reader.provenance()
+    window_s = None
+    window = activity_window_s(provenance)
+    if window is not None:
+        # the activity's own cycle (the experiment node records it): samples from before
+        # the run started or after it ended are not part of the cycle
+        start_s, end_s = (w - t_ns[0] * 1e-9 for w in window)
+        inside = (time_s >= start_s - WINDOW_TOLERANCE_S) & (time_s <= end_s + WINDOW_TOLERANCE_S)
+        if inside.sum() >= 2:
+            time_s = time_s[inside]
+            values = {k: v[inside] for k, v in values.items()}
+            window_s = (start_s, end_s)
     activity = provenance.activity if provenance is not None else ''
     if not activity:
         activity = (reader.summary().custom_data or {}).get('kneesim.activity', '')
     run_name = name or (provenance.run_id if provenance is not None and provenance.run_id
                         else bag.name)
-    return Trajectory(time_s, values, activity=activity, name=run_name)
+    return Trajectory(time_s, values, activity=activity, name=run_name, window_s=window_s)
+
+
+#: Provenance ``extra`` keys of a run's activity window (sim time, s), written by the experiment node.
+WINDOW_KEYS = ('activity_start_s', 'activity_end_s')
+#: Slack on the window's ends for samples stamped at them [s].
+WINDOW_TOLERANCE_S = 1e-6
+
+
+def activity_window_s(provenance) -> tuple[float, float] | None:
+    """``(start, end)`` of the run's activity in simulation time from the bag's provenance, or None."""
+    extra = getattr(provenance, 'extra', None) or {}
+    try:
+        start, end = (float(extra[k]) for k in WINDOW_KEYS)
+    except (KeyError, ValueError):
+        return None
+    return (start, end) if math.isfinite(start) and math.isfinite(end) and end > start else None
 
 
 def compare_bags(model_bags: Sequence[os.PathLike | str],
