@@ -2120,7 +2120,8 @@ class KneeModel:
         left out (they cost milliseconds: publish them less often).
 
         Keys: ``time_s``, ``side``, ``T_world_body`` (4, 4, 4) in ``bodies.BODY_NAMES``
-        order, ``tibiofemoral`` and ``patellofemoral`` (kinematics dataclasses),
+        order, ``v_world_body`` and ``w_world_body`` (4, 3: origin velocity, m/s, and
+        angular velocity, rad/s), ``tibiofemoral`` and ``patellofemoral`` (kinematics dataclasses),
         ``ligaments`` (per-fibre names, bundle index, length_m, strain, force_n;
         per-bundle names, force_n, strain, length_m), ``contact`` (per-compartment
         CompartmentStats), ``actuators`` (per channel: position, velocity, load,
@@ -2134,6 +2135,8 @@ class KneeModel:
             "time_s": float(self.clock[0]),
             "side": self.side,
             "T_world_body": T,
+            "v_world_body": v,
+            "w_world_body": w,
             "tibiofemoral": kin.tibiofemoral_kinematics(T[FEMUR], T[TIBIA], self.frames),
             "patellofemoral": kin.patellofemoral_kinematics(T[FEMUR], T[PATELLA], self.frames, T[TIBIA]),
             "actuators": self.actuator_outputs(),

@@ -496,8 +496,8 @@ def _laxity(ctx: _Context, proto: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return out
 
 
-PF_OUTPUTS = ("pf_flexion_rad", "pf_flexion_to_tibia_rad", "pf_tilt_lateral_rad", "pf_spin_lateral_rad", "pf_shift_lateral_m",
-              "tf_flexion_rad", "pf_normal_force_n", "pf_lateral_force_n", "pf_contact_area_m2",
+PF_OUTPUTS = ("pf_flexion_rad", "pf_flexion_to_tibia_rad", "pf_tilt_lateral_rad", "pf_spin_lateral_rad",
+              "pf_shift_lateral_m", "tf_flexion_rad", "pf_normal_force_n", "pf_lateral_force_n", "pf_contact_area_m2",
               "pf_peak_pressure_pa")
 #: tendon bundles measured by ``pf_squat`` -> output prefix
 TENDONS = {"PT": "pt", "quadriceps_tendon": "qt"}

@@ -264,8 +264,8 @@ class SolverNode(Node):
         self.rig_pub.publish(rig)
         self.clock_pub.publish(Clock(clock=stamp))
         out = m.outputs(detail=detail_due or status_due)
-        R, p, v, w = self.model.body_states()
-        self.bodies_pub.publish(convert.body_states_msg(out["T_world_body"], v, w, t_s=t_s))
+        self.bodies_pub.publish(convert.body_states_msg(out["T_world_body"], out["v_world_body"],
+                                                        out["w_world_body"], t_s=t_s))
         self.kinematics_pub.publish(convert.kinematics_msg(out["tibiofemoral"], out["patellofemoral"],
                                                            side=out["side"], source="solver", t_s=t_s))
         if detail_due:
@@ -389,10 +389,9 @@ class SolverNode(Node):
         # out; not a tick whose answers are merely in flight (that doubled the controllers' work).
         waiting = (self.run_state != RigState.RUN_RUNNING
                    or (not self.book.complete() and self.book.waited_s(now) > REPUBLISH_AFTER_S))
-        if waiting:
-            if now - self.last_republish > REPUBLISH_AFTER_S:
-                self.last_republish = now
-                self._publish_tick()  # same tick again (nothing advanced), for late joiners
+        if waiting and now - self.last_republish > REPUBLISH_AFTER_S:
+            self.last_republish = now
+            self._publish_tick()  # same tick again (nothing advanced), for late joiners
 
     # ---------------------------------------------------------------- services
     def register_callback(self, request, response):
