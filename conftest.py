@@ -149,6 +149,17 @@ class Graph:
     def wait_for_subscriber(self, topic: str, count: int = 1, timeout_s: float = DISCOVERY_TIMEOUT_S) -> None:
         self.spin_until(lambda: self.node.count_subscribers(topic) >= count, timeout_s, f"{count} subscriber(s) on {topic}")
 
+    def wait_for_matched(self, topic: str, count: int = 1, timeout_s: float = DISCOVERY_TIMEOUT_S) -> None:
+        """Wait until every subscription of this node on `topic` has matched `count` publishers.
+
+        Stricter than `wait_for_publisher`: the graph may list a publisher before DDS has
+        matched it with our reader, and messages published in between are not delivered.
+        """
+        subs = [s for s in self.node.subscriptions if s.topic_name == topic]
+        assert subs, f"this test node has no subscription on {topic}"
+        self.spin_until(lambda: all(s.get_publisher_count() >= count for s in subs), timeout_s,
+                        f"{count} matched publisher(s) on {topic}")
+
     def wait_for_node(self, name: str, timeout_s: float = DISCOVERY_TIMEOUT_S) -> None:
         self.spin_until(lambda: name in self.node.get_node_names(), timeout_s, f"node {name}")
 

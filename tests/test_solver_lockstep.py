@@ -39,6 +39,19 @@ def resume(graph):
     return future.result()
 
 
+def tick_of(msg) -> int:
+    """The lockstep tick a solver message belongs to: its stamp over the 5 ms control period."""
+    return (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec) // 5_000_000
+
+
+def run_until_kinematics_reach(graph, kinematics, tick: int) -> None:
+    """Resume the rig once our kinematics reader has matched the solver, until `tick` is received."""
+    graph.wait_for_matched("/knee/kinematics")
+    assert resume(graph).success
+    graph.spin_until(lambda: any(tick_of(k) >= tick for k in kinematics), timeout_s=120,
+                     what=f"kinematics of tick {tick}")
+
+
 def collect_rig_states(graph):
     from knee_msgs.msg import RigState
     from kks_rig.ros.controller_node import LOCKSTEP_QOS
@@ -77,24 +90,18 @@ def test_lockstep_run_advances_one_tick_per_round_and_a_dead_controller_faults_t
 
 
 def test_two_runs_with_the_same_configuration_give_identical_kinematics(launch, graph, tmp_path):
-    from knee_msgs.msg import KneeKinematics, RigState
+    from knee_msgs.msg import KneeKinematics
     from knee_solver.ros.solver_node import STATE_QOS
 
     def one_run():
         kinematics = graph.collect(KneeKinematics, "/knee/kinematics", STATE_QOS)
-        states = collect_rig_states(graph)
         solver, controllers = start_rig(launch)
-        assert resume(graph).success
-        graph.spin_until(lambda: any(s.tick >= 30 for s in states), timeout_s=120, what="30 ticks")
+        run_until_kinematics_reach(graph, kinematics, 30)
         solver.stop()
         for proc in controllers.values():
             proc.stop()
         graph.spin_for(0.2)
-        by_tick = {}
-        for k in kinematics:
-            t_ns = k.header.stamp.sec * 10**9 + k.header.stamp.nanosec
-            by_tick[t_ns // 5_000_000] = k.tibiofemoral
-        return by_tick
+        return {tick_of(k): k.tibiofemoral for k in kinematics}
 
     first = one_run()
     second = one_run()
@@ -112,15 +119,12 @@ def test_composed_and_distributed_runs_agree(launch, graph):
 
     def run(start):
         kinematics = graph.collect(KneeKinematics, "/knee/kinematics", STATE_QOS)
-        states = collect_rig_states(graph)
         procs = start()
-        assert resume(graph).success
-        graph.spin_until(lambda: any(s.tick >= 30 for s in states), timeout_s=120, what="30 ticks")
+        run_until_kinematics_reach(graph, kinematics, 30)
         for proc in procs:
             proc.stop()
         graph.spin_for(0.2)
-        return {(k.header.stamp.sec * 10**9 + k.header.stamp.nanosec) // 5_000_000: k.tibiofemoral
-                for k in kinematics}
+        return {tick_of(k): k.tibiofemoral for k in kinematics}
 
     def distributed():
         solver, controllers = start_rig(launch)
