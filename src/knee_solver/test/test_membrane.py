@@ -144,3 +144,53 @@ def test_params_and_sheet_errors():
                      reference_strain=0.0, representation="fibre_reinforced")
     with pytest.raises(ValueError, match="'thin'.*at least 2 fibres"):
         build_ligament_model_from_bundles([one])
+
+
+def one_fibre_entries(bundle="sheet", bodies=("femur", "tibia")):
+    """flat_sheet's three fibres as three one-fibre entries of one bundle, each a third of its stiffness."""
+    whole = flat_sheet()
+    return [BundleSpec(f"sheet_{part}", bodies[0], whole.origin_m[i:i + 1], bodies[1], whole.insertion_m[i:i + 1],
+                       K_BUNDLE / 3, reference_strain=0.0, bundle=bundle, representation="fibre_reinforced")
+            for i, part in enumerate(("anterior", "middle", "posterior"))]
+
+
+def test_one_fibre_entries_of_a_bundle_share_one_sheet(sheet_model):
+    # The seed's 2D collaterals: anterior, middle and posterior fibres in one membrane.
+    split = build_ligament_model_from_bundles(one_fibre_entries())
+    assert split.n_nodes == sheet_model.n_nodes
+    assert list(split.bundle_grid_cols) == [3, 0, 0]
+    R, p = eye_pose()
+    p[TIBIA, 2] = -0.05 * LENGTH
+    zeros = np.zeros((N_BODIES, 3))
+    outs = []
+    for model in (sheet_model, split):
+        relaxed = relax_membrane(model, R, p, force_tolerance_n=1e-4)
+        assert relaxed.converged
+        outs.append(ligament_wrenches(model, R, p, zeros, zeros, relaxed.node_x_m))
+    whole, parts = outs
+    np.testing.assert_allclose(parts.body_force_n, whole.body_force_n, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(parts.bundle_force_n, whole.fibre_force_n, rtol=1e-6, atol=1e-9)
+    assert parts.bundle_force_n.sum() == pytest.approx(whole.bundle_force_n[0], rel=1e-6)
+
+
+def test_a_mapping_picks_the_representation_per_bundle_or_ligament():
+    entries = one_fibre_entries()
+    springs = [BundleSpec(**{**e.__dict__, "representation": "spring"}) for e in entries]
+    by_bundle = build_ligament_model_from_bundles(springs, representation={"sheet": "fibre_reinforced"})
+    assert by_bundle.bundle_representations == ("fibre_reinforced",) * 3 and by_bundle.n_nodes > 0
+    # a ligament's own name wins over its bundle's
+    mixed = build_ligament_model_from_bundles(
+        springs, representation={"sheet": "fibre_reinforced", "sheet_posterior": "spring"})
+    assert mixed.bundle_representations == ("fibre_reinforced", "fibre_reinforced", "spring")
+    assert list(mixed.bundle_grid_cols) == [2, 0, 0]
+    with pytest.raises(ValueError, match="representation.LCL: no ligament or bundle"):
+        build_ligament_model_from_bundles(springs, representation={"LCL": "fibre_reinforced"})
+    with pytest.raises(ValueError, match="representation.sheet: 'membrane'"):
+        build_ligament_model_from_bundles(springs, representation={"sheet": "membrane"})
+
+
+def test_a_shared_sheet_needs_the_same_bodies():
+    entries = one_fibre_entries()
+    entries[2] = BundleSpec(**{**entries[2].__dict__, "insertion_body": "patella"})
+    with pytest.raises(ValueError, match="'sheet_middle' and 'sheet_posterior'.*same insertion_body"):
+        build_ligament_model_from_bundles(entries)

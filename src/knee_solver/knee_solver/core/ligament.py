@@ -27,6 +27,12 @@ bundles are membrane sheets with particle nodes
 (:mod:`knee_solver.core.membrane`). The ``via_nodes`` of a spring bundle are
 not used: geometric wrapping needs no mid-nodes.
 
+Sheets: a fibre-reinforced entry with several fibres is one sheet over them.
+Consecutive fibre-reinforced entries of one anatomical structure (``bundle``)
+with one fibre each, such as a collateral's anterior, middle and posterior
+fibres, are one sheet together (the 2D collaterals of the seed's figure 7.2c);
+each keeps its own stiffness, slack length and outputs.
+
 Data form
 ---------
 Body poses as in :mod:`knee_solver.core.bodies`; node state ``node_x`` and
@@ -123,6 +129,66 @@ def blankevoort_force_reference(strain, strain_rate_per_s, stiffness_n_per_strai
     damp = np.where((eps > 0.0) & (rate > 0.0),
                     np.asarray(damping_n_s_per_strain) * rate * step, 0.0)
     return np.maximum(spring + damp, 0.0)
+
+
+def resolve_representations(bundles: Sequence, representation) -> list[str]:
+    """Each bundle's representation under an override.
+
+    Parameters
+    ----------
+    bundles : sequence with ``name``, ``bundle`` (structure) and ``representation``
+    representation : None (each bundle's own), a str in ``REPRESENTATIONS`` (every
+        bundle), or a mapping from ligament or structure names to one (those named; a
+        ligament's own name wins over its structure's; the rest keep their own)
+
+    :raises ValueError: naming an unknown representation or a name that matches no ligament.
+    """
+    if representation is None or isinstance(representation, str):
+        if representation is not None and representation not in REPRESENTATIONS:
+            raise ValueError(f"representation: {representation!r} is not None or one of "
+                             f"{REPRESENTATIONS}")
+        return [representation or getattr(b, "representation", "spring") or "spring"
+                for b in bundles]
+    if not isinstance(representation, Mapping):
+        raise ValueError(f"representation: {representation!r} is not None, a str or a mapping")
+    known = {b.name for b in bundles} | {getattr(b, "bundle", "") for b in bundles}
+    for name, rep in representation.items():
+        if name not in known:
+            raise ValueError(f"representation.{name}: no ligament or bundle of that name")
+        if rep not in REPRESENTATIONS:
+            raise ValueError(f"representation.{name}: {rep!r} is not one of {REPRESENTATIONS}")
+    out = []
+    for b in bundles:
+        own = getattr(b, "representation", "spring") or "spring"
+        out.append(representation.get(b.name, representation.get(getattr(b, "bundle", ""), own)))
+    return out
+
+
+def sheet_groups(bundles: Sequence, representations: Sequence[str]) -> list[list[int]]:
+    """Indices of the bundles that make up each fibre-reinforced sheet (see the module docstring).
+
+    :raises ValueError: naming the entries of a would-be sheet whose bodies or wrapping differ.
+    """
+    groups: list[list[int]] = []
+    for i, (b, rep) in enumerate(zip(bundles, representations)):
+        if rep != "fibre_reinforced":
+            continue
+        structure = getattr(b, "bundle", "") or ""
+        single = np.asarray(b.origin_m).shape[0] == 1
+        if groups and single and structure:
+            j = groups[-1][-1]
+            prev = bundles[j]
+            if (j == i - 1 and (getattr(prev, "bundle", "") or "") == structure
+                    and np.asarray(prev.origin_m).shape[0] == 1):
+                for field in ("origin_body", "insertion_body", "wrap"):
+                    if tuple(np.atleast_1d(getattr(prev, field))) != tuple(np.atleast_1d(getattr(b, field))):
+                        raise ValueError(f"ligaments {prev.name!r} and {b.name!r}: one fibre-reinforced "
+                                         f"sheet of bundle {structure!r} needs the same {field}, got "
+                                         f"{getattr(prev, field)!r} and {getattr(b, field)!r}")
+                groups[-1].append(i)
+                continue
+        groups.append([i])
+    return groups
 
 
 # ------------------------------------------------------------ input specs
@@ -760,7 +826,7 @@ def _surface_lookup(surfaces) -> dict:
 
 
 def build_ligament_model_from_bundles(bundles: Sequence, surfaces=(), *,
-                                      representation: str | None = None,
+                                      representation: str | Mapping | None = None,
                                       membrane: MembraneParams = MembraneParams(),
                                       relax: bool = True) -> LigamentModel:
     """Build a :class:`LigamentModel` from plain bundle and surface records.
@@ -771,9 +837,10 @@ def build_ligament_model_from_bundles(bundles: Sequence, surfaces=(), *,
     surfaces : mapping name -> surface, or sequence of surfaces
         (:class:`~knee_solver.core.wrapping.WrapSurfaceSpec` or the specimen's
         ``WrapSurface``)
-    representation : None | 'spring' | 'fibre_reinforced'
+    representation : None | 'spring' | 'fibre_reinforced' | mapping
         Override every bundle's representation (calibration phase I uses
-        'spring'); None keeps each bundle's own.
+        'spring'), or those of the ligaments and structures a mapping names
+        (see :func:`resolve_representations`); None keeps each bundle's own.
     membrane : MembraneParams
     relax : bool, relax membrane nodes to equilibrium at the reference pose
 
@@ -783,9 +850,7 @@ def build_ligament_model_from_bundles(bundles: Sequence, surfaces=(), *,
 
     :raises ValueError: naming the bundle and field of any invalid input.
     """
-    if representation is not None and representation not in REPRESENTATIONS:
-        raise ValueError(f"representation: {representation!r} is not None or one of "
-                         f"{REPRESENTATIONS}")
+    resolved = resolve_representations(bundles, representation)
     table = _surface_lookup(surfaces)
     used: list[str] = []
     for b in bundles:
@@ -824,7 +889,7 @@ def build_ligament_model_from_bundles(bundles: Sequence, surfaces=(), *,
     b_start, b_count, w_start, w_count, wrap_index = [], [], [], [], []
     for bi_, b in enumerate(bundles):
         who = f"ligament {b.name!r}"
-        rep = representation or getattr(b, "representation", "spring") or "spring"
+        rep = resolved[bi_]
         if rep not in REPRESENTATIONS:
             raise ValueError(f"{who}: representation {rep!r} not in {REPRESENTATIONS}")
         rep_list.append(rep)
@@ -889,15 +954,21 @@ def build_ligament_model_from_bundles(bundles: Sequence, surfaces=(), *,
         np.array(x, dtype=np.float64).reshape(shape))
 
     # ---- membrane sheets
+    # One sheet per group, held by its first bundle; the group's other bundles have no grid.
     mem = _MembraneBuilder(membrane)
+    sheet_of = {g[0]: g for g in sheet_groups(bundles, rep_list)}
     for bi_, b in enumerate(bundles):
-        if rep_list[bi_] != "fibre_reinforced":
+        group = sheet_of.get(bi_)
+        if group is None:
             mem.skip()
             continue
-        s0, n = b_start[bi_], b_count[bi_]
+        s0 = b_start[bi_]
+        n = sum(b_count[j] for j in group)
+        sheet = b.name if len(group) == 1 else f"{b.bundle} ({', '.join(bundles[j].name for j in group)})"
         contacts = [used.index(name) for name in b.wrap]
-        mem.add(b.name, s0, BODY_INDEX[b.origin_body], BODY_INDEX[b.insertion_body],
-                np.asarray(b.origin_m, dtype=np.float64), np.asarray(b.insertion_m, dtype=np.float64),
+        mem.add(sheet, s0, BODY_INDEX[b.origin_body], BODY_INDEX[b.insertion_body],
+                np.concatenate([np.asarray(bundles[j].origin_m, dtype=np.float64) for j in group]),
+                np.concatenate([np.asarray(bundles[j].insertion_m, dtype=np.float64) for j in group]),
                 np.array(fib["l0"][s0:s0 + n]), np.array(fib["k"][s0:s0 + n]), contacts,
                 [table[name] for name in b.wrap])
     arrays = mem.finish()
@@ -1069,7 +1140,7 @@ def _push_out(surface, x, clearance_m: float = 1e-4):
     return x
 
 
-def build_ligament_model(specimen, *, representation: str | None = None,
+def build_ligament_model(specimen, *, representation: str | Mapping | None = None,
                          membrane: MembraneParams = MembraneParams(),
                          relax: bool = True) -> LigamentModel:
     """Ligament model of a loaded specimen (``knee_solver.core.specimen.Specimen``).

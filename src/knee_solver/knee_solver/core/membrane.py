@@ -147,7 +147,8 @@ def build_sheet(name: str, origin_m: np.ndarray, insertion_m: np.ndarray,
     C = O.shape[0]
     if C < 2:
         raise ValueError(f"ligament {name!r}: representation fibre_reinforced needs at least "
-                         f"2 fibres (got {C}); set fibres >= 2")
+                         f"2 fibres (got {C}); set fibres >= 2, or follow it with more one-fibre "
+                         "fibre_reinforced entries of its bundle to share one sheet")
     S = int(params.n_segments)
     direction = (I - O).mean(axis=0)
     direction /= np.linalg.norm(direction)

@@ -1282,8 +1282,10 @@ class ModelOptions:
         a small absolute effect, while 0.1 mm/s would make friction a
         2e5 N s/m damper that no usable increment survives.
     contact_options : Mapping, further keywords of ``contact.build_contact_model``
-    ligament_representation : None | 'spring' | 'fibre_reinforced', override every bundle's
-        representation (calibration phase I uses 'spring'); None keeps each bundle's own
+    ligament_representation : None | 'spring' | 'fibre_reinforced' | mapping, override every
+        bundle's representation (calibration phase I uses 'spring'), or, as a mapping from
+        ligament or bundle names, those it names (phase II: ``{'LCL': 'fibre_reinforced', ...}``);
+        None keeps each bundle's own
     membrane : MembraneParams or None, sheet parameters (None: defaults with node masses
         scaled for the increment)
     settle_dt_s : float or None, s, increment of ``settle`` (dynamic relaxation: the masses
@@ -1317,7 +1319,7 @@ class ModelOptions:
     expected_normal_force_n: float = 1500.0
     friction_velocity_scale_m_per_s: float = 5e-3
     contact_options: Mapping = field(default_factory=dict)
-    ligament_representation: str | None = None
+    ligament_representation: str | Mapping | None = None
     membrane: MembraneParams | None = None
     settle_dt_s: float | None = 2e-3
     settle_damping: str = "kinetic"
@@ -1334,9 +1336,12 @@ class ModelOptions:
             value = getattr(self, name)
             if value is not None and not value > 0:
                 raise ValueError(f"ModelOptions.{name}: must be > 0 or None, got {value}")
-        if self.ligament_representation not in (None, *lg.REPRESENTATIONS):
-            raise ValueError(f"ModelOptions.ligament_representation: {self.ligament_representation!r} is not "
-                             f"None or one of {lg.REPRESENTATIONS}")
+        rep = self.ligament_representation
+        bad = ([r for r in rep.values() if r not in lg.REPRESENTATIONS] if isinstance(rep, Mapping)
+               else [] if rep in (None, *lg.REPRESENTATIONS) else [rep])
+        if bad:
+            raise ValueError(f"ModelOptions.ligament_representation: {bad[0]!r} is not None or one of "
+                             f"{lg.REPRESENTATIONS}")
         if int(self.wrap_update_every) < 1:
             raise ValueError(f"ModelOptions.wrap_update_every: must be >= 1, got {self.wrap_update_every}")
         if self.settle_damping not in ("quick_min", "kinetic"):
