@@ -511,6 +511,54 @@ def test_bundled_ps_tka_contact_model_builds_and_loads(cache_dir):
     np.testing.assert_allclose(force.sum(axis=0), 0.0, atol=1e-9 * np.abs(force).max())
 
 
+@pytest.mark.parametrize("force_n", [1000.0, 2000.0])
+def test_bundled_domed_button_on_a_flat_has_the_hertz_contact_area(cache_dir, force_n):
+    """The bundled PF law is not too stiff for the seed's material.
+
+    The seed modelled the patellar button as linear-elastic UHMWPE (E = 572 MPa,
+    nu = 0.45, ch. 5). For a domed button (a sphere of radius R) on a rigid flat,
+    that continuum has Hertz's contact area pi a^2, a^3 = 3 F R / (4 E*),
+    E* = E / (1 - nu^2), and peak pressure 3 F / (2 pi a^2). The bundled 5 mm
+    elastic foundation gives nearly the same area at patellofemoral loads of a
+    squat; its pressure is a paraboloid (peak 2 F / area), so its peak is about
+    4/3 of Hertz's.
+    """
+    specimen = load_specimen(bundled_specimen_path("ps_tka"))
+    pf = next(p for p in specimen.contact_pairs if p.name == "patellofemoral")
+    button = specimen.components[pf.slave].mesh.copy()
+    apex_x = float(button.vertices[:, 0].min())
+    rim_radius = 0.5 * float(np.ptp(button.vertices[:, 1]))
+    dome = float(np.ptp(button.vertices[:, 0])) - 1e-3  # the dome above its 1 mm rim
+    radius = (rim_radius ** 2 + dome ** 2) / (2 * dome)
+    flat = trimesh.creation.box(extents=[0.02, 0.06, 0.06])
+    flat.apply_translation([apex_x - 0.01, 0.0, 0.012])  # rigid flat, face on x = apex
+    law = pf.law
+    pair = contact.ContactPairGeometry(
+        name="pf", compartment="patellofemoral", master_body="femur", master_mesh=flat, slave_body="tibia",
+        slave_mesh=button, law=law.kind, elastic_modulus_pa=law.elastic_modulus_pa,
+        poissons_ratio=law.poissons_ratio, thickness_m=law.thickness_m, friction_coefficient=0.0,
+        slave_region=pf.slave_region)
+    model = contact.build_contact_model_from_meshes([pair], grid_spacing_m=2.5e-4, band_m=1.5e-3,
+                                                    sample_edge_m=2.5e-4, cache_dir=cache_dir)
+
+    def press(depth_m):
+        R, p, v, w = _state((depth_m, 0.0, 0.0))
+        force, _, stats = contact.contact_wrenches(model, R, p, v, w)
+        return -force[FEMUR, 0], stats
+
+    lo, hi = 0.0, 1e-3
+    for _ in range(40):  # bisect for the depth that carries force_n
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if press(mid)[0] < force_n else (lo, mid)
+    carried, stats = press(0.5 * (lo + hi))
+    assert carried == pytest.approx(force_n, rel=1e-3)
+    e_star = law.elastic_modulus_pa / (1 - law.poissons_ratio ** 2)
+    a_hertz = (3 * force_n * radius / (4 * e_star)) ** (1 / 3)
+    area_hertz = np.pi * a_hertz ** 2
+    assert stats.area_m2[0] == pytest.approx(area_hertz, rel=0.15)
+    assert stats.peak_pressure_pa[0] == pytest.approx(4 / 3 * 1.5 * force_n / area_hertz, rel=0.2)
+
+
 def test_kernel_is_callable_from_a_jitted_solver_step(sphere_plane):
     from numba import njit
 
