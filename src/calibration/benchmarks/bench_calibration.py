@@ -15,7 +15,9 @@ over the annealer's workers, which evaluate a sweep in parallel).
 
 The 'experiment' is the default specimen (ps_tka) with its 16 variables
 perturbed to a known 'true' set (seeded, within the bounds) measured with the
-config's cost protocol plus 0.2 deg noise. Each optimizer gets the same
+config's cost protocol plus 0.2 deg noise, with the last phase's ligament
+representation (the richest model: for tka_dual_phase, the collaterals as
+fibre-reinforced sheets). Each optimizer gets the same
 evaluation budget (``--evals``, default: the config's phase I max_evals) on
 the phase I cost (spring ligaments); phase II then runs from phase I's result.
 Prints a table: optimizer, phase, evaluations, wall time, final cost (rad),
@@ -115,7 +117,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     from calibration.core.cost import evaluate_curves
     from calibration.core.curves import Curve, write_curves_csv
-    from calibration.core.study import available_workers, costs_for, load_study, run_calibration
+    from calibration.core.study import available_workers, costs_for, load_study, rms_deg, run_calibration
 
     study = load_study(args.config)
     laxity_speed_table(study, angles_rad=None if args.angles_deg is None else [math.radians(a) for a in args.angles_deg],
@@ -131,29 +133,39 @@ def main(argv=None) -> int:
     true = {v.name: float(x) for v, x in zip(variables, x_true)}
     first = study.annealing.phases[0]
     budget = args.evals or first.max_evals
+    phases = [dataclasses.replace(first, max_evals=budget)]
+    if "phase_ii" not in args.skip:
+        phases += list(study.annealing.phases[1:])
+    # The 'real knee' is the richest model the run uses: the last phase's representation.
+    truth_rep = study.representation[phases[-1].name]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         t = time.perf_counter()
-        truth = evaluate_curves(study.specimen_dir, study.protocol, true, representation=study.representation[first.name])
+        truth = evaluate_curves(study.specimen_dir, study.protocol, true, representation=truth_rep)
         t_eval = time.perf_counter() - t
         noise = np.random.default_rng(args.seed + 1)
         exp = [Curve(c.test, "experiment", c.flexion_rad, c.load_kind, c.load,
                      c.response + noise.normal(0, math.radians(0.2), c.response.shape), c.converged) for c in truth]
         write_curves_csv(tmp / "experiment.csv", exp)
-        print(f"one evaluation (true specimen, {study.protocol.name}): {t_eval:.1f} s", flush=True)
-        phases = [dataclasses.replace(first, max_evals=budget)]
-        if "phase_ii" not in args.skip:
-            phases += list(study.annealing.phases[1:])
+        print(f"one evaluation (true specimen, {study.protocol.name}, representation {truth_rep}): {t_eval:.1f} s",
+              flush=True)
         s1 = dataclasses.replace(study, annealing=dataclasses.replace(study.annealing, phases=tuple(phases)))
-        t = time.perf_counter()
         res, summary = run_calibration(s1, tmp / "experiment.csv", tmp / "sa", workers=args.workers, outputs=False)
+        costs = costs_for(study, exp)
+
+        def rms(phase_name, values):
+            return rms_deg(costs[phase_name].curves(values), exp, study.cost)
+
+        start = {v.name: v.initial for v in variables}
+        rows.append(("literature values", first.name, 0, 0, float("nan"), costs[first.name](start),
+                     rms(first.name, start)))
         for p in res.phases:
-            rows.append(("simulated annealing", p.name, p.result.nfev, p.result.nfev_total,
-                         summary["wall_time_s"] if len(res.phases) == 1 else float("nan"), p.result.fun))
+            rows.append(("simulated annealing", p.name, p.result.nfev, p.result.nfev_total, p.wall_time_s,
+                         p.result.fun, rms(p.name, p.values)))
         rows.append(("simulated annealing", "all", res.nfev, sum(p.result.nfev_total for p in res.phases),
-                     summary["wall_time_s"], res.fun))
-        cost = costs_for(study, exp)[first.name]
+                     summary["wall_time_s"], res.fun, summary["rms_after_deg"]))
+        cost = costs[first.name]
         names = [v.name for v in variables]
         f = lambda x: cost(dict(zip(names, map(float, x))))  # noqa: E731
         if "dual_annealing" not in args.skip:
@@ -168,7 +180,8 @@ def main(argv=None) -> int:
 
             t = time.perf_counter()
             r = dual_annealing(counted, list(zip(lo, hi)), x0=x0, maxfun=budget, seed=args.seed, no_local_search=True)
-            rows.append(("scipy dual_annealing", "I", n[0], n[0], time.perf_counter() - t, float(r.fun)))
+            rows.append(("scipy dual_annealing", first.name, n[0], n[0], time.perf_counter() - t, float(r.fun),
+                         rms(first.name, dict(zip(names, map(float, r.x))))))
         if "cma" not in args.skip:
             import cma
 
@@ -182,11 +195,14 @@ def main(argv=None) -> int:
                 vals = [f(lo + np.asarray(xx) * scale) for xx in X]
                 n_cma += len(X)
                 es.tell(X, [v if math.isfinite(v) else 1e6 for v in vals])
-            rows.append(("CMA-ES (pycma)", "I", n_cma, n_cma, time.perf_counter() - t, float(es.result.fbest)))
-    print(f"budget {budget} evaluations per optimizer; annealer workers {args.workers or available_workers()}")
-    print(f"{'optimizer':22s} {'phase':5s} {'nfev':>6s} {'nfev_all':>8s} {'time_s':>9s} {'cost_rad':>10s}")
-    for name, ph, nf, nt, ts, c in rows:
-        print(f"{name:22s} {ph:5s} {nf:6d} {nt:8d} {ts:9.1f} {c:10.5f}")
+            best = lo + np.asarray(es.result.xbest) * scale
+            rows.append(("CMA-ES (pycma)", first.name, n_cma, n_cma, time.perf_counter() - t, float(es.result.fbest),
+                         rms(first.name, dict(zip(names, map(float, best))))))
+    print(f"budget {budget} evaluations per optimizer; annealer workers {args.workers or available_workers()}; "
+          f"'experiment' from representation {truth_rep}; RMS over the cost's points with the phase's representation")
+    print(f"{'optimizer':22s} {'phase':5s} {'nfev':>6s} {'nfev_all':>8s} {'time_s':>9s} {'cost_rad':>10s} {'rms_deg':>8s}")
+    for name, ph, nf, nt, ts, c, r in rows:
+        print(f"{name:22s} {ph:5s} {nf:6d} {nt:8d} {ts:9.1f} {c:10.5f} {r:8.2f}")
     return 0
 
 

@@ -25,7 +25,7 @@ def test_bundled_dual_phase_config_has_the_16_variables_and_literature_bounds():
             assert (v.lower, v.upper) == pytest.approx((0.4 * v.initial, 1.6 * v.initial))
         else:
             assert (v.lower, v.upper) == (-0.003, 0.003)
-    assert study.representation == {"I": "spring", "II": "fibre_reinforced"}
+    assert study.representation == {"I": "spring", "II": {"LCL": "fibre_reinforced", "sMCL": "fibre_reinforced"}}
     assert np.allclose(np.degrees(study.cost.flexion_rad), [30, 60, 90])
 
 
@@ -36,6 +36,9 @@ def test_bundled_dual_phase_config_has_the_16_variables_and_literature_bounds():
     (lambda r: r["cost"].update(norm="max"), "cost.norm"),
     (lambda r: r["annealing"]["variables"][0].update(name="ligaments.ALC.colour"), "('ligaments.ALC.colour'): name must be"),
     (lambda r: r.update(representation={"I": "rope"}), "representation.I"),
+    (lambda r: r.update(representation={"II": {"ACL": "fibre_reinforced"}}),
+     "representation.II.ACL: no ligament or bundle of that name"),
+    (lambda r: r.update(representation={"II": {"LCL": "rope"}}), "representation.II.LCL: 'rope'"),
     (lambda r: r.update(extra=1), "unknown key(s) ['extra']"),
 ])
 def test_config_errors_name_the_field(change, text):

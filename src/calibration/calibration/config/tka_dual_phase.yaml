@@ -14,7 +14,9 @@
 # Cost: sum of |model - experiment| I-E rotation (rad) over internal and
 # external torques 5..10 N m in 1 N m steps at 30, 60 and 90 deg (36 points),
 # the seed's summed differences. Phase I: spring ligaments, all 16 variables.
-# Phase II: fibre-reinforced ligaments, the 8 strains, from phase I's optimum.
+# Phase II: the collaterals as 2D fibre-reinforced sheets (LCL and sMCL, each
+# a sheet over its anterior, middle and posterior fibres, wrapping by contact;
+# seed figure 7.2c), the rest springs; the 8 strains, from phase I's optimum.
 format: kneesim-calibration/1
 specimen: ps_tka
 protocol: tka_calibration_ie
@@ -25,7 +27,7 @@ cost:
   load_abs_max: 10.0
   norm: sum_abs
   nonconverged_penalty: 0.0
-representation: {I: spring, II: fibre_reinforced}
+representation: {I: spring, II: {LCL: fibre_reinforced, sMCL: fibre_reinforced}}
 report:
   envelope_protocol: tka_calibration_ie
   dkb_flexion_deg: [0, 15, 30, 45, 60, 75, 90, 105, 120]

@@ -32,6 +32,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -131,6 +132,9 @@ class PhaseResult:
     result : AnnealResult
     seed : dict
         ``{"entropy": seed, "spawn_key": [k]}`` of the phase's SeedSequence.
+    wall_time_s : float, s
+        Wall time of this call's part of the phase (a resumed phase counts only
+        what ran after the resume); not part of the result's equality.
     """
 
     name: str
@@ -139,6 +143,7 @@ class PhaseResult:
     values: dict
     result: AnnealResult
     seed: dict
+    wall_time_s: float = field(default=math.nan, compare=False)
 
 
 @dataclass(frozen=True)
@@ -200,6 +205,7 @@ class CalibrationResult:
                     "nfev": p.result.nfev,
                     "nfev_total": p.result.nfev_total,
                     "nit": p.result.nit,
+                    "wall_time_s": p.wall_time_s,
                     "status": p.result.status,
                     "message": p.result.message,
                     "success": p.result.success,
@@ -467,6 +473,7 @@ def calibrate(
         callback = None if progress is None else _PhaseProgress(progress, phase.name)
         ckpt = None if checkpoint_dir is None else Path(checkpoint_dir) / f"phase_{phase.name}.json"
         start = dict(values)
+        t0 = time.perf_counter()
         result = anneal(
             fun, x0, bounds, T0=phase.T0, rt=phase.rt, ns=phase.ns, nt=phase.nt, neps=phase.neps,
             eps=phase.eps, max_evals=phase.max_evals, max_temperatures=phase.max_temperatures,
@@ -476,7 +483,7 @@ def calibrate(
         values = fun.values(result.x)
         phase_results.append(PhaseResult(
             name=phase.name, variables=tuple(names), start=start, values=dict(values), result=result,
-            seed={"entropy": config.seed, "spawn_key": [k]},
+            seed={"entropy": config.seed, "spawn_key": [k]}, wall_time_s=time.perf_counter() - t0,
         ))
         if result.status == 2:
             break

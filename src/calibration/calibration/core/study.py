@@ -7,7 +7,9 @@ Config (YAML, ``kneesim-calibration/1``; see ``config/tka_dual_phase.yaml``)::
     protocol: tka_calibration_ie     # bundled protocol name or YAML path (run every evaluation)
     cost: {tests: [ie_torque], flexion_deg: [30, 60, 90], load_abs_min: 5, load_abs_max: 10,
            norm: sum_abs, nonconverged_penalty: 0.0}
-    representation: {I: spring, II: fibre_reinforced}   # per phase ('spring', 'fibre_reinforced', 'own')
+    representation: {I: spring, II: {LCL: fibre_reinforced, sMCL: fibre_reinforced}}
+        # per phase: 'spring' or 'fibre_reinforced' (every ligament), 'own' (each its file's), or
+        # a mapping from ligament or bundle names to one of the two (the rest keep their own)
     report: {envelope_protocol: tka_calibration_ie, dkb_flexion_deg: [0, 30, ...],
              dkb_ligaments: [sMCL_anterior, ...]}
     annealing: {seed: ..., variables: [...], phases: [...]}   # calibrate.parse_config form
@@ -123,6 +125,26 @@ def _angles(where, entry):
     raise ValueError(f"{where}: missing flexion_deg")
 
 
+def _parse_representation_map(raw: Mapping, specimen_dir, where: str) -> dict[str, str]:
+    """``{ligament or bundle: representation}`` checked against the specimen file's names."""
+    path = Path(specimen_dir)
+    path = path / "specimen.yaml" if path.is_dir() else path
+    try:
+        entries = (yaml.safe_load(path.read_text()) or {}).get("ligaments") or []
+    except (OSError, yaml.YAMLError) as err:
+        raise ValueError(f"{where}: cannot read the specimen's ligament names from {path}: {err}") from None
+    known = {e.get("name") for e in entries if isinstance(e, Mapping)} | {
+        e.get("bundle") for e in entries if isinstance(e, Mapping)}
+    out = {}
+    for name, r in raw.items():
+        if name not in known:
+            raise ValueError(f"{where}.{name}: no ligament or bundle of that name in {path}")
+        if r not in ("spring", "fibre_reinforced"):
+            raise ValueError(f"{where}.{name}: {r!r} not spring or fibre_reinforced")
+        out[str(name)] = r
+    return out
+
+
 def parse_study(raw: Any, *, source: str = "<calibration>", base_dir: str | os.PathLike | None = None) -> CalibrationStudy:
     """Validate a calibration config mapping. Errors name ``source`` and the field.
 
@@ -182,8 +204,12 @@ def parse_study(raw: Any, *, source: str = "<calibration>", base_dir: str | os.P
     rep = {}
     for p in annealing.phases:
         r = rep_raw.get(p.name, "spring")
+        if isinstance(r, Mapping):
+            rep[p.name] = _parse_representation_map(r, specimen_dir, f"{source}: representation.{p.name}")
+            continue
         if r not in ("spring", "fibre_reinforced", "own"):
-            raise ValueError(f"{source}: representation.{p.name}: {r!r} not spring, fibre_reinforced or own")
+            raise ValueError(f"{source}: representation.{p.name}: {r!r} not spring, fibre_reinforced, own "
+                             "or a mapping from ligament or bundle names to spring or fibre_reinforced")
         rep[p.name] = None if r == "own" else r
     extra = sorted(set(rep_raw) - set(rep))
     if extra:
