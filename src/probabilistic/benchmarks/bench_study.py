@@ -3,9 +3,10 @@
 The model is analytic with a fixed per-trial cost: a numba loop tuned to
 about 20 ms per trial, standing in for a solver run. Each configuration runs
 the same LHS study into a fresh JSONL store (so store writes are included)
-through a ProcessPoolExecutor; the table reports trials/s and the scaling
-efficiency (speedup / workers). On a machine with fewer cores than workers
-the efficiency is bounded by cores / workers.
+through a process pool (``knee_solver.workers.process_pool``: one BLAS thread
+per worker); the table reports trials/s and the scaling efficiency (speedup /
+workers). On a machine with fewer cores than workers the efficiency is bounded
+by cores / workers.
 
 Run: PYTHONPATH=src/probabilistic python src/probabilistic/benchmarks/bench_study.py [--trials N]
 """
@@ -16,11 +17,12 @@ import argparse
 import os
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 from numba import njit
+
+from knee_solver.workers import process_pool
 
 from probabilistic.core.study import run_study
 
@@ -78,7 +80,7 @@ def main() -> None:
     print(f"{'workers':>8}{'wall s':>9}{'trials/s':>10}{'speedup':>9}{'efficiency':>12}  identical")
     base = ref = None
     for workers in (1, 2, 4):
-        with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(max_workers=workers) as pool:
+        with tempfile.TemporaryDirectory() as tmp, process_pool(workers) as pool:
             list(pool.map(abs, range(workers)))  # start the workers before timing
             t0 = time.perf_counter()
             res = run_study(spec, model, revision="bench", store_path=Path(tmp) / "s.jsonl", dispatcher=pool,

@@ -38,15 +38,14 @@ import os
 import shutil
 import time
 from collections.abc import Callable, Mapping
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 from knee_solver.revision import git_revision
+from knee_solver.workers import process_pool
 
 from . import calibrate as cal
 from .cost import CostSpec, LaxityCost, evaluate_curves, residuals
@@ -436,7 +435,7 @@ def run_calibration(study: CalibrationStudy, experiment_path: str | os.PathLike,
     workers = available_workers() if workers is None else int(workers)
     executor = None
     if workers > 1:
-        executor = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+        executor = process_pool(workers, start_method="spawn")
     t0 = time.perf_counter()
     try:
         result = cal.calibrate(study.annealing, costs, revision=git_revision(), checkpoint_dir=ckpt,

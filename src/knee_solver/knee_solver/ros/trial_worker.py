@@ -42,6 +42,7 @@ from .spin import spin_node
 from knee_msgs.action import RunTrial
 
 from ..core.trials import PROTOCOLS, TrialError, TrialRunner, parse_request
+from ..workers import limit_blas_threads
 
 WORKERS_PREFIX = "/knee_solver/workers"
 ANNOUNCE_TOPIC = "/knee_solver/workers"
@@ -172,4 +173,6 @@ class TrialWorker(Node):
 
 
 def main(args=None) -> None:
+    # Workers share a host's cores with each other: one BLAS thread each (knee_solver.workers).
+    limit_blas_threads()
     spin_node(TrialWorker, "trial_worker", num_threads=4, args=args)

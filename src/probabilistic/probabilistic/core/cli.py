@@ -16,10 +16,10 @@ import json
 import shutil
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from knee_solver.revision import git_revision
+from knee_solver.workers import process_pool
 
 from .study import StudyInterrupted
 
@@ -81,7 +81,7 @@ def run_file(path: str, out: str, *, workers: int = 1, figures: bool = True, pro
     revision = git_revision()
     start = time.monotonic()
     if workers > 0:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with process_pool(workers) as pool:
             results = run_study_file(study, out, dispatcher=pool, max_in_flight=workers, progress=progress)
     else:
         results = run_study_file(study, out, progress=progress)
