@@ -18,6 +18,8 @@ import sys
 import time
 from typing import TextIO
 
+from .representation import REPRESENTATION_HELP, parse_representation_text
+
 __all__ = ["ProgressLine", "main", "laxity_main", "calibrate_main"]
 
 
@@ -52,8 +54,7 @@ def laxity_main(argv: list[str] | None = None) -> int:
     ap.add_argument("--protocol", required=True, help="bundled protocol name (tka_envelope, natural_ap_ie, ...) or YAML")
     ap.add_argument("--specimen", default="ps_tka", help="bundled specimen name or directory")
     ap.add_argument("--out", required=True, help="output CSV (curves format, SI)")
-    ap.add_argument("--representation", default="own", choices=("own", "spring", "fibre_reinforced"),
-                    help="ligament representation (own: each bundle's own)")
+    ap.add_argument("--representation", default="own", help=REPRESENTATION_HELP)
     ap.add_argument("--source", default="model", help="value of the CSV's source column")
     ap.add_argument("--set", action="append", default=[], metavar="TARGET.PARAM=VALUE",
                     help="ligament override, e.g. ligaments.sMCL_anterior.reference_strain=0.05 (SI)")
@@ -72,6 +73,10 @@ def laxity_main(argv: list[str] | None = None) -> int:
         except ValueError:
             ap.error(f"--set {item!r}: value is not a number")
     try:
+        rep = parse_representation_text(args.representation, "--representation")
+    except ValueError as err:
+        ap.error(str(err))
+    try:
         protocol = resolve_protocol(args.protocol)
         specimen = resolve_specimen(args.specimen)
     except (FileNotFoundError, ValueError) as err:
@@ -86,8 +91,13 @@ def laxity_main(argv: list[str] | None = None) -> int:
         bar.update(done[0], total, f"{step.test} at {math.degrees(step.flexion_rad):.0f} deg, load {step.load:g}"
                    f"{'' if step.converged else ' (not converged)'}")
 
-    rep = None if args.representation == "own" else args.representation
-    curves = evaluate_curves(specimen, protocol, overrides, representation=rep, source=args.source, progress=progress)
+    try:
+        curves = evaluate_curves(specimen, protocol, overrides, representation=rep, source=args.source,
+                                 progress=progress)
+    except ValueError as err:  # a name the specimen lacks, a bad override: the user's input
+        bar.close()
+        print(f"laxity: {err}", file=sys.stderr)
+        return 2
     bar.close()
     write_curves_csv(args.out, curves, comment=f"protocol {protocol.source}; specimen {specimen}; overrides {overrides}")
     n_bad = sum(int((~c.converged).sum()) for c in curves)

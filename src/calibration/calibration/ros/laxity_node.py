@@ -27,6 +27,7 @@ from knee_msgs.msg import LaxityCurve
 
 from ..core.cost import evaluate_curves
 from ..core.curves import CURVE_KIND, write_curves_csv
+from ..core.representation import REPRESENTATION_HELP, parse_representation_text
 from ..core.study import resolve_protocol, resolve_specimen
 
 CURVES_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -63,15 +64,13 @@ class LaxityNode(Node):
             description="Specimen used when a goal leaves specimen_path empty (bundled name or directory)",
             read_only=True))
         d("representation", "own", ParameterDescriptor(
-            description="Ligament representation: own (each bundle's), spring or fibre_reinforced", read_only=True))
+            description=REPRESENTATION_HELP[0].upper() + REPRESENTATION_HELP[1:], read_only=True))
         d("output_dir", "", ParameterDescriptor(
             description="Directory for <protocol>.csv of each test (empty: curves are not saved)", read_only=True))
         g = lambda name: self.get_parameter(name).value  # noqa: E731
         self.config = LaxityNodeConfig(specimen=g("specimen"), representation=g("representation"),
                                        output_dir=g("output_dir"))
-        if self.config.representation not in ("own", "spring", "fibre_reinforced"):
-            raise ValueError(f"parameter representation: {self.config.representation!r} not own, spring or "
-                             "fibre_reinforced")
+        self.representation = parse_representation_text(self.config.representation, "parameter representation")
         self._busy = threading.Lock()
         self.curves_pub = self.create_publisher(LaxityCurve, "/calibration/laxity_curves", CURVES_QOS)
         self.server = ActionServer(self, RunLaxityTest, "~/run_laxity_test", execute_callback=self.execute_callback,
@@ -101,7 +100,7 @@ class LaxityNode(Node):
                 goal_handle.abort()
                 result.success, result.message = False, str(err)
                 return result
-            rep = None if self.config.representation == "own" else self.config.representation
+            rep = self.representation
 
             def progress(step):
                 fb = RunLaxityTest.Feedback(test=step.test, flexion_rad=float(step.flexion_rad), step=int(step.step),
