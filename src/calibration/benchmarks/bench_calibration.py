@@ -104,6 +104,15 @@ def laxity_speed_table(study, *, angles_rad=None, methods=("relaxation", "newton
     return rows
 
 
+def print_table(rows, budget: int, workers: int, truth_rep: str) -> None:
+    print(f"budget {budget} evaluations per optimizer; annealer workers {workers}; "
+          f"'experiment' from representation {truth_rep}; RMS over the cost's points with the phase's representation")
+    print(f"{'optimizer':22s} {'phase':5s} {'nfev':>6s} {'nfev_all':>8s} {'time_s':>9s} {'cost_rad':>10s} {'rms_deg':>8s}")
+    for name, ph, nf, nt, ts, c, r in rows:
+        print(f"{name:22s} {ph:5s} {nf:6d} {nt:8d} {ts:9.1f} {c:10.5f} {r:8.2f}")
+    sys.stdout.flush()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--config", default="tka_dual_phase")
@@ -165,6 +174,7 @@ def main(argv=None) -> int:
                          p.result.fun, rms(p.name, p.values)))
         rows.append(("simulated annealing", "all", res.nfev, sum(p.result.nfev_total for p in res.phases),
                      summary["wall_time_s"], res.fun, summary["rms_after_deg"]))
+        print_table(rows, budget, args.workers or available_workers(), truth_rep)  # the annealer's rows, early
         cost = costs[first.name]
         names = [v.name for v in variables]
         f = lambda x: cost(dict(zip(names, map(float, x))))  # noqa: E731
@@ -182,6 +192,7 @@ def main(argv=None) -> int:
             r = dual_annealing(counted, list(zip(lo, hi)), x0=x0, maxfun=budget, seed=args.seed, no_local_search=True)
             rows.append(("scipy dual_annealing", first.name, n[0], n[0], time.perf_counter() - t, float(r.fun),
                          rms(first.name, dict(zip(names, map(float, r.x))))))
+            print(f"dual_annealing done: {rows[-1]}", flush=True)
         if "cma" not in args.skip:
             import cma
 
@@ -198,11 +209,7 @@ def main(argv=None) -> int:
             best = lo + np.asarray(es.result.xbest) * scale
             rows.append(("CMA-ES (pycma)", first.name, n_cma, n_cma, time.perf_counter() - t, float(es.result.fbest),
                          rms(first.name, dict(zip(names, map(float, best))))))
-    print(f"budget {budget} evaluations per optimizer; annealer workers {args.workers or available_workers()}; "
-          f"'experiment' from representation {truth_rep}; RMS over the cost's points with the phase's representation")
-    print(f"{'optimizer':22s} {'phase':5s} {'nfev':>6s} {'nfev_all':>8s} {'time_s':>9s} {'cost_rad':>10s} {'rms_deg':>8s}")
-    for name, ph, nf, nt, ts, c, r in rows:
-        print(f"{name:22s} {ph:5s} {nf:6d} {nt:8d} {ts:9.1f} {c:10.5f} {r:8.2f}")
+    print_table(rows, budget, args.workers or available_workers(), truth_rep)
     return 0
 
 
