@@ -23,6 +23,13 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parent
 
+# A shell without job control starts background jobs with SIGINT ignored, and an ignored
+# signal survives exec: a test run launched that way (`.ci/run &`) would hand every node it
+# starts a SIGINT that does nothing, and the Ctrl-C tests would fail on the runner, not on
+# the nodes. Take SIGINT back, so children start with the default disposition.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
 # Chosen once per session and exported, so every child process inherits it.
 # Fast DDS computes ports from the domain id; 0..101 is the portable range.
 _domain = os.environ.get("KNEESIM_TEST_DOMAIN_ID") or str(random.Random(os.getpid() ^ time.time_ns()).randint(10, 101))

@@ -172,6 +172,36 @@ def test_recorder_records_sim_time_and_stops_cleanly(tmp_path, client, stop_sign
     assert provenance.configs['rig'] == 'damping: 1.0\n'
 
 
+def test_recorder_stamps_messages_before_the_first_clock_with_its_time(tmp_path, client):
+    """With sim time, messages that arrive before any /clock are held for the first clock time, not stamped 0."""
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    clock_pub, chatter = _publishers(client)[:2]
+    bag = tmp_path / 'early'
+    proc = _start('knee_bags.ros.recorder_node', '-o', str(bag), '--use-sim-time', '/clock', '/chatter',
+                  '--flush-period', '0.2')
+    try:
+        # both the recording /clock reader and the recorder's time source
+        client.wait_until(lambda: chatter.get_subscription_count() >= 1 and clock_pub.get_subscription_count() >= 2,
+                          'recorder subscriptions')
+        for i in range(3):
+            chatter.publish(String(data=f'early {i}'))
+        assert chatter.wait_for_all_acked(Duration(seconds=TIMEOUT_S))  # in the recorder's reader, no clock yet
+        clock = Clock()
+        clock.clock.sec = 2000
+        clock_pub.publish(clock)
+        assert clock_pub.wait_for_all_acked(Duration(seconds=TIMEOUT_S))
+        chatter.publish(String(data='late'))
+        assert chatter.wait_for_all_acked(Duration(seconds=TIMEOUT_S))
+    finally:
+        out = _stop(proc)
+    assert proc.returncode == 0, out
+    chatter_msgs = [(raw.log_time_ns, msg.data) for raw, msg in BagReader(bag).decoded(['/chatter'])]
+    assert [d for _, d in chatter_msgs] == ['early 0', 'early 1', 'early 2', 'late'], out
+    assert [t for t, _ in chatter_msgs] == [2000 * 10**9] * 4, out
+
+
 def test_recorder_sigkill_leaves_recoverable_bag(tmp_path, client):
     pubs = _publishers(client)
     bag = tmp_path / 'killed'

@@ -6,7 +6,7 @@ publishers' offered QoS is stored for replay. Every message is stamped with
 the node clock at reception — simulation time from ``/clock`` with
 ``--use-sim-time``; as with rosbag2 that is the latest clock the executor has
 processed, which can lead or lag the message by the clock ticks handled in
-the same batch — or, with ``--stamp-source header``, with its own
+the same batch, and messages that arrive before the first clock tick get its time — or, with ``--stamp-source header``, with its own
 ``header.stamp`` where the type has one; it is then written through :class:`knee_bags.core.bagio.BagWriter`,
 which sanitizes the payload and writes full chunks at once. A steady-clock
 timer also writes the open chunk every ``flush_period_s``, so a SIGKILL loses
@@ -61,6 +61,7 @@ class RecorderNode(Node):
         self._recorded: dict[str, object] = {}
         self._skipped: set[str] = set()
         self._pending = 0
+        self._before_clock: list[tuple[str, bytes]] = []
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(options.discovery_period_s, self.discovery_callback, clock=steady)
         if options.flush_period_s > 0:
@@ -114,15 +115,41 @@ class RecorderNode(Node):
             self.get_logger().info(f'subscribed to {topic} [{type_name}]')
 
     def message_callback(self, topic: str, use_header: bool, data: bytes) -> None:
-        """Stamp a raw message (header stamp or node clock) and write it."""
+        """Stamp a raw message (header stamp or node clock) and write it.
+
+        With ``--use-sim-time``, a message that arrives before the first ``/clock``
+        has been processed (the events executor hands over callbacks in arrival
+        order, and the clock's reader is not the message's) would be stamped 0;
+        it is held and written with the first simulation time the clock shows.
+        """
         stamp_ns = header_stamp_ns(data) if use_header else 0
         if stamp_ns <= 0:
             stamp_ns = self.get_clock().now().nanoseconds
+            if stamp_ns == 0 and self.options.use_sim_time:
+                self._before_clock.append((topic, data))
+                return
+        self._write_held()
         self.writer.write(topic, stamp_ns, data)
         self._pending += 1
 
+    def _write_held(self, *, at_close: bool = False) -> None:
+        """Write the messages held for the first clock time (stamp 0 if none came by the close)."""
+        if not self._before_clock:
+            return
+        stamp_ns = self.get_clock().now().nanoseconds
+        if stamp_ns == 0 and not at_close:
+            return
+        if stamp_ns == 0:
+            self.get_logger().warning(f'{len(self._before_clock)} messages arrived and no /clock ever did; '
+                                      'written with log time 0')
+        for topic, data in self._before_clock:
+            self.writer.write(topic, stamp_ns, data)
+        self._pending += len(self._before_clock)
+        self._before_clock.clear()
+
     def flush_callback(self) -> None:
         """Write the open chunk out (bounded loss on SIGKILL)."""
+        self._write_held()
         if self._pending:
             self.writer.flush()
             self._pending = 0
@@ -162,6 +189,7 @@ class RecorderNode(Node):
     def close(self) -> None:
         """Stop recording (after draining the readers) and finish the bag."""
         drained = self.drain()
+        self._write_held(at_close=True)
         if drained:
             self.get_logger().info(f'{drained} messages taken from the readers at stop')
         for subscription in self._recorded.values():
