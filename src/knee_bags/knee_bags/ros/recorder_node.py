@@ -6,7 +6,8 @@ publishers' offered QoS is stored for replay. Every message is stamped with
 the node clock at reception — simulation time from ``/clock`` with
 ``--use-sim-time``; as with rosbag2 that is the latest clock the executor has
 processed, which can lead or lag the message by the clock ticks handled in
-the same batch, and messages that arrive before the first clock tick get its time — or, with ``--stamp-source header``, with its own
+the same batch, and messages that arrive before the first clock tick get its
+time — or, with ``--stamp-source header``, with its own
 ``header.stamp`` where the type has one; it is then written through :class:`knee_bags.core.bagio.BagWriter`,
 which sanitizes the payload and writes full chunks at once. A steady-clock
 timer also writes the open chunk every ``flush_period_s``, so a SIGKILL loses
