@@ -95,6 +95,11 @@ src_hash="$(cd "$ROOT" && find src -type f -not -path '*/__pycache__/*' -not -na
   | sort -z | xargs -0 sha256sum | sha256sum | cut -c1-16)"
 if ! stamp_ok colcon "$src_hash" || [[ ! -f "$ROOT/install/setup.bash" ]]; then
   say "colcon build (src/ changed)"
+  # numba's on-disk cache (cache=True) is keyed on the source file of each compiled function
+  # only, not on the jitted functions it calls in other modules: after an edit of wrapping.py,
+  # ligament.py's cached kernels would keep running the old wrapping code. Drop the caches
+  # whenever src/ changes; the first run afterwards compiles afresh (about 2 min).
+  find "$ROOT/src" "$ROOT/build" \( -name '*.nbi' -o -name '*.nbc' \) -path '*/__pycache__/*' -delete 2>/dev/null || true
   (
     cd "$ROOT"
     export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"

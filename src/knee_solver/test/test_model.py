@@ -127,3 +127,21 @@ def test_newton_direction_leaves_an_unloaded_coordinate_and_solves_the_rest():
     rn[2] = 1e-9
     assert abs(np.linalg.solve(Jn, -rn)[2]) > 1e2
     assert km._newton_direction(Jn, rn)[2] == 0.0
+
+
+def test_descent_direction_lowers_the_energy_where_the_newton_step_would_raise_it():
+    from knee_solver.core.model import _descent_direction, _newton_direction
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        A = rng.normal(size=(6, 6))
+        K = A @ A.T + np.diag(rng.uniform(0.1, 10.0, 6))
+        K[0, :] *= 1e5           # mixed units: a stiff translational row and column
+        K[:, 0] *= 1e5
+        K[5, 5] = -abs(K[5, 5]) - 50.0  # an unstable coordinate: K indefinite
+        r = rng.normal(size=6)
+        J = -K
+        dx = _descent_direction(J, r)
+        assert float(r @ dx) > 0.0
+    # a well-conditioned positive-definite stiffness: Newton's step, damped by the 1e-3 shift only
+    Kp = np.diag(np.linspace(1.0, 2.0, 6)) * np.array([1e5, 1, 1, 1, 1, 1])
+    np.testing.assert_allclose(_descent_direction(-Kp, r), _newton_direction(-Kp, r), rtol=3e-3)

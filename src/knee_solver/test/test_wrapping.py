@@ -180,6 +180,30 @@ def test_ellipsoid_path_is_shortest_among_perturbed_surface_paths():
         assert W._polyline_length(P, Q, trial) >= lengths - 1e-12
 
 
+def test_ellipsoid_path_length_is_smooth_on_a_short_arc_and_its_nodes_stay_spread():
+    # The sMCL over the medial condyle at 60 deg in a calibration trial (femur frame): a 2.3 mm arc.
+    # Without a spacing term the nodes slid along the arc until two coincided, the iteration then
+    # crawled and stopped on its length-change tolerance at a varying iteration, and the length
+    # jumped by up to 5 um between insertion points 0.1 um apart (0.05 N on this fibre, the settle
+    # tolerance): static solves stalled. The length must be smooth to roundoff.
+    from knee_solver.core import wrapping as W
+    centre, radii = np.array([-0.003, 0.0225, -0.0046133]), np.array([0.024, 0.016, 0.016])
+    P, Q0 = np.array([-0.000329, 0.041036, 0.011998]), np.array([-0.075341, 0.004973, -0.063329])
+    nodes, t_in, t_out = np.zeros((W.ELLIPSOID_NODES, 3)), np.zeros(3), np.zeros(3)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        lengths = []
+        for s in np.linspace(-1e-4, 1e-4, 401):
+            ok, arc = W.wrap_ellipsoid(P, Q0 + s * d, centre, np.eye(3), radii, t_in, t_out, nodes)
+            assert ok and 1e-3 < arc < 4e-3
+            lengths.append(W._polyline_length(P, Q0 + s * d, nodes))
+            spacing = np.linalg.norm(np.diff(nodes, axis=0), axis=1)
+            assert spacing.max() < 1.5 * spacing.min()
+        assert np.abs(np.diff(lengths, 2)).max() < 1e-11
+
+
 def test_wrapped_ellipsoid_forces_balance_and_follow_length_gradient():
     ell = WrapSurfaceSpec("condyle", "femur", "ellipsoid", np.array([-0.003, 0.0225, -0.005]),
                           None, None, np.array([0.024, 0.016, 0.016]))

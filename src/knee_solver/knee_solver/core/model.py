@@ -1238,6 +1238,28 @@ def _newton_direction(J: np.ndarray, r: np.ndarray) -> np.ndarray:
     return dx
 
 
+def _descent_direction(J: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """A step ``dx`` along which the potential energy decreases (``r . dx > 0``) where Newton's does not.
+
+    ``K = -(J + J^T) / 2`` is the stiffness (the energy's Hessian); scaled to unit diagonal
+    magnitude, ``D^-1 K D^-1``, its smallest eigenvalue ``lam`` is shifted to positive,
+    ``mu = 1.5 max(0, -lam) + 1e-3 lam_max``, and ``(D^-1 K D^-1 + mu I) D dx = D^-1 r`` solved:
+    the Levenberg-Marquardt step, Newton's where ``K`` is positive definite, a scaled
+    steepest-descent step as ``mu`` grows. Unloaded coordinates as in :func:`_newton_direction`.
+    """
+    tiny = 1e-12 * float(np.max(np.abs(J), initial=0.0))
+    live = (np.max(np.abs(J), axis=1) > tiny) | (np.max(np.abs(J), axis=0) > tiny)
+    K = -0.5 * (J + J.T)[np.ix_(live, live)]
+    d = np.sqrt(np.abs(np.diag(K)))
+    d[d == 0.0] = 1.0
+    Ks = K / d[:, None] / d[None, :]
+    lam = np.linalg.eigvalsh(Ks)
+    mu = 1.5 * max(0.0, -float(lam[0])) + 1e-3 * float(lam[-1])
+    dx = np.zeros_like(r)
+    dx[live] = np.linalg.solve(Ks + mu * np.eye(Ks.shape[0]), r[live] / d) / d
+    return dx
+
+
 # ---------------------------------------------------------------- Python API
 
 @dataclass(frozen=True)
@@ -1935,12 +1957,12 @@ class KneeModel:
     #: finite-difference steps of the Newton Jacobian, m and rad
     NEWTON_FD_STEP_M = 1e-7
     NEWTON_FD_STEP_RAD = 1e-6
-    #: lever (m) turning moments into forces in the line-search merit sum(f^2) + sum((m / lever)^2)
-    NEWTON_MERIT_LEVER_M = 0.05
-    #: a step is accepted while the merit grows less than this factor (non-monotone: a rotation step
-    #: along curved contact leaves the contact surface to second order, a large but cheaply corrected
-    #: force in the stiff normal direction that a monotone line search would refuse)
-    NEWTON_MERIT_GROWTH = 100.0
+    #: line search: a step is accepted once the out-of-balance force projected on it, ``r . dx`` (the
+    #: rate of decrease of the potential energy along the step), is within this fraction of its value
+    #: at the start, in either sign: short of the energy minimum along the step, or past it by a little
+    NEWTON_LINE_SEARCH_RATIO = 0.5
+    #: line search: secant (Illinois) trials on ``r . dx`` after a full step that overshot
+    NEWTON_LINE_SEARCH_TRIALS = 10
     #: Newton starts at once when the starting imbalance is below this multiple of the approach
     #: residual (a load step from an equilibrium); otherwise relaxation approaches first
     NEWTON_DIRECT_FACTOR = 20.0
@@ -1973,11 +1995,28 @@ class KneeModel:
         vector increments) and the membrane nodes; equations: ``_static_residual`` = 0, the
         out-of-balance forces at rest that ``_advance`` reports as the relaxation residual (so
         both methods stop on the same quantity). Each iteration builds the forward-difference
-        Jacobian (n + 1 force evaluations), solves ``J dx = -r`` (least squares if singular:
-        a coordinate nothing loads, e.g. a free carriage, is left where it is), limits the step
-        to ``NEWTON_MAX_STEP_M`` / ``NEWTON_MAX_STEP_RAD`` and halves it until the merit
-        ``sum(f^2) + sum((m / NEWTON_MERIT_LEVER_M)^2)`` decreases (the Newton direction is a
-        descent direction of that merit).
+        Jacobian (n + 1 force evaluations) and solves ``J dx = -r`` (least squares if singular:
+        a coordinate nothing loads, e.g. a free carriage, is left where it is).
+
+        The residual is the negative gradient of the potential energy (ligaments, contact, the
+        held flexion's servo and the applied loads; at rest nothing dissipates) in coordinates to
+        which it is work-conjugate, so the equilibrium sought is an energy minimum and the step is
+        globalized on the energy, which needs no energy value: along ``dx`` its rate of decrease
+        is ``r . dx``. Where that is not positive (``J`` not negative definite: a state past a
+        lift-off, a loose patella), ``dx`` is replaced by a shifted-Hessian descent step
+        (:func:`_descent_direction`). The step is limited to ``NEWTON_MAX_STEP_M`` /
+        ``NEWTON_MAX_STEP_RAD``; a step that overshoots the energy minimum along it (``r . dx``
+        turned negative beyond ``NEWTON_LINE_SEARCH_RATIO`` of its start) is cut back by secant
+        (Illinois) trials on ``r . dx``.
+
+        Why not a line search on ``|r|``: a contact that engages within the step, or a rotation
+        along curved contact, sends ``|r|`` up by orders of magnitude for a step that lowers the
+        energy, and a merit on ``|r|`` either refuses it or, made non-monotone to accept it, lets
+        iterates two-cycle about a kink. Measured on the calibration's phase I cost protocol at
+        seven parameter sets (literature values and six uniform draws in the bounds, one process,
+        the same day): with the ellipsoid wrap's spacing term in both runs, 17.4 s for the seven
+        evaluations with the merit search it replaced and 9.0 s with this one; with the old wrap
+        and the merit search 20.5 s and 2 of the 273 settles unconverged, now none.
 
         Returns
         -------
@@ -1986,7 +2025,6 @@ class KneeModel:
         """
         idx, nf, is_force, h = self._free_dofs(prm.mode)
         n = is_force.size
-        scale = np.where(is_force, 1.0, 1.0 / self.NEWTON_MERIT_LEVER_M)
         cap = np.where(is_force, self.NEWTON_MAX_STEP_M, self.NEWTON_MAX_STEP_RAD)
         args = (self.rig, self.contact.kernel_args, self._cact, self._cref, self._largs, prm)
         r = np.zeros(n)
@@ -1995,8 +2033,6 @@ class KneeModel:
         state = (self.q, self.patella_com_m, self.patella_quat, self.act, self.node_x,
                  self.wrap_points_body_m, self.wrap_point_body, self.wrap_n_points, self.wrap_arc_length_m)
         it = 0
-        best = math.inf
-        radius = 1.0
         while True:
             _static_jacobian(*args, *state, idx, nf, h, r, J)
             rf = float(np.max(np.abs(r[is_force]), initial=0.0))
@@ -2009,36 +2045,59 @@ class KneeModel:
                 return itg.RelaxationResult(False, rf, rm, 0.0, it, f"newton: not converged in {it} iterations")
             it += 1
             dx = _newton_direction(J, r)
-            phi0 = float(np.sum((scale * r) ** 2))
-            best = min(best, phi0)
-            big = float(np.max(np.abs(dx) / (radius * cap)))
+            if not float(r @ dx) > 0.0:
+                dx = _descent_direction(J, r)
+            big = float(np.max(np.abs(dx) / cap))
             if big > 1.0:
                 dx /= big
-            saved = [x.copy() for x in state]
-            alpha = 1.0
-            for _ in range(12):
-                _static_trial(*args, *state, idx, nf, alpha * dx, rt)
-                if np.all(np.isfinite(rt)) and float(np.sum((scale * rt) ** 2)) < self.NEWTON_MERIT_GROWTH * phi0:
-                    break
-                for x, y in zip(state, saved):
-                    x[...] = y
-                alpha *= 0.5
-            else:
+            s0 = float(r @ dx)
+            if not (s0 > 0.0 and self._energy_line_search(args, state, idx, nf, dx, s0, rt)):
                 return itg.RelaxationResult(False, rf, rm, 0.0, it, "newton: line search failed")
-            phi = float(np.sum((scale * rt) ** 2))
-            if phi < best or big > 1.0:
-                # a new best, or a step the limit cut: the limit grows back to the caps. A load step
-                # can need several limited steps; growing only on a new best left the limit at 1/16
-                # for dozens of iterations when the first step overshot (``best`` stays the starting
-                # merit), and growing on a decrease only let it cycle between 1/4 and 1/2 on a kink
-                # of the contact force (a 5 N m external step of the calibration protocol at 60 deg).
-                # Per flexion angle of that protocol: 3.7 s with the first rule, 1.2 s with the second,
-                # 0.47 s with this one, all 36 steps settled (measured side by side in one process)
-                radius = min(1.0, 2.0 * radius)
-            elif phi > phi0:
-                # an unlimited step that raised the merit and did not beat the best iterate (e.g. a
-                # two-cycle about the solution): shrink the limit
-                radius = max(0.5 * radius, 1e-3)
+
+    def _energy_line_search(self, args, state, idx, nf, dx, s0, rt) -> bool:
+        """Step along ``dx`` from ``state`` (changed in place): the full step, or secant (Illinois)
+        trials on the projected force ``s(a) = r(x + a dx) . dx`` (``s(0) = s0 > 0``) until
+        ``|s| <= NEWTON_LINE_SEARCH_RATIO * s0``; the last trial short of the energy minimum
+        otherwise. False if no trial gave finite forces short of it."""
+        eta = self.NEWTON_LINE_SEARCH_RATIO
+        saved = [x.copy() for x in state]
+
+        def trial(a):
+            for x, y in zip(state, saved):
+                x[...] = y
+            _static_trial(*args, *state, idx, nf, a * dx, rt)
+            return float(rt @ dx) if np.all(np.isfinite(rt)) else -math.inf
+
+        s1 = trial(1.0)
+        if s1 >= -eta * s0:
+            return True
+        lo_a, lo_s, hi_a, hi_s = 0.0, s0, 1.0, s1
+        side = 0
+        for _ in range(self.NEWTON_LINE_SEARCH_TRIALS):
+            if math.isfinite(hi_s):
+                a = lo_a + (hi_a - lo_a) * lo_s / (lo_s - hi_s)
+                a = min(max(a, lo_a + 1e-3 * (hi_a - lo_a)), hi_a - 1e-3 * (hi_a - lo_a))
+            else:
+                a = 0.5 * (lo_a + hi_a)
+            sa = trial(a)
+            if abs(sa) <= eta * s0:
+                return True
+            if sa > 0.0:
+                lo_a, lo_s = a, sa
+                if side == 1:
+                    hi_s *= 0.5  # Illinois: the end kept twice in a row has its value halved
+                side = 1
+            else:
+                hi_a, hi_s = a, sa
+                if side == -1:
+                    lo_s *= 0.5
+                side = -1
+        if lo_a > 0.0:
+            trial(lo_a)
+            return True
+        for x, y in zip(state, saved):
+            x[...] = y
+        return False
 
     def _state_arrays(self):
         return (self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v, self.patella_w, self.act,

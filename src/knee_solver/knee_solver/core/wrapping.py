@@ -62,6 +62,9 @@ WORK_NODES = ELLIPSOID_NODES
 ELLIPSOID_MAX_ITERATIONS = 20
 ELLIPSOID_TOLERANCE = 1e-10
 ELLIPSOID_DAMPING = 1e-6
+#: Weight w of the node-spacing penalty ``w / (2 mean) * sum((l_k - mean)^2)`` over the arc
+#: segments (length units): without it the nodes slide freely along the arc and bunch up.
+ELLIPSOID_SPACING_WEIGHT = 0.1
 #: Largest semi-axis ratio accepted for geometric ellipsoid wrapping.
 ELLIPSOID_MAX_ASPECT = 3.0
 #: Block Gauss-Seidel sweeps over the surfaces of a multi-surface path.
@@ -316,6 +319,21 @@ def _polyline_length(P, Q, nodes):
 
 
 @njit(cache=True)
+def _spacing_penalty(nodes, mu):
+    """``mu / 2 * sum((l_k - mean l)^2)`` over the arc segments of the polyline ``nodes``, m."""
+    n = nodes.shape[0]
+    mean = 0.0
+    for i in range(n - 1):
+        mean += _dist(nodes[i + 1], nodes[i])
+    mean /= n - 1
+    pen = 0.0
+    for i in range(n - 1):
+        d = _dist(nodes[i + 1], nodes[i]) - mean
+        pen += d * d
+    return 0.5 * mu * pen
+
+
+@njit(cache=True)
 def _tangent_basis(x, centre, axes, radii, horizon, u, basis, work):
     """Tangent basis (3, 2) of a node: the surface tangent plane, or for an
     end node the tangent of its horizon circle (second column zero)."""
@@ -368,8 +386,17 @@ def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
     (surface-curvature term dropped, Levenberg-damped by
     ``ELLIPSOID_DAMPING`` against the nearly flat node-sliding direction),
     retracts the nodes onto the surface and halves the step until the
-    length decreases; it stops when the length changes by less than
+    objective decreases; it stops when the objective changes by less than
     ``ELLIPSOID_TOLERANCE`` relative or after ``ELLIPSOID_MAX_ITERATIONS``.
+    The objective is the length plus a node-spacing term
+    ``w / (2 mean) * sum((l_k - mean)^2)`` over the arc's segments (w =
+    ``ELLIPSOID_SPACING_WEIGHT``): the length alone leaves the nodes free to
+    slide along the arc, and they bunched until two coincided, after which
+    the iteration crawled and stopped at a varying iteration, so the length
+    jumped by micrometres between nearby end points. The term vanishes for
+    evenly spaced nodes; changing w from 0.1 to 0.01 or 1 moves the
+    converged length by under 1 nm on sMCL-like paths, and those converge in
+    2-16 iterations.
     The polyline is an inscribed chord approximation: for equal radii it is
     shorter than the great-circle arc by a relative
     ``(theta / (n - 1))**2 / 24``. Verified for semi-axis ratios up to 2
@@ -427,6 +454,7 @@ def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
     minv = np.empty((2, 2))
     tmp = np.empty((2, 2))
     length = _polyline_length(P, Q, nodes)
+    objective = length
     for _iteration in range(ELLIPSOID_MAX_ITERATIONS):
         for sgm in range(n + 1):
             a = P if sgm == 0 else nodes[sgm - 1]
@@ -435,6 +463,14 @@ def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
             lseg[sgm] = lv
             for k in range(3):
                 useg[sgm, k] = (b[k] - a[k]) / lv
+        # spacing penalty mu / 2 sum (l_k - mean)^2 over the arc segments (1 .. n - 1): fixes the
+        # nodes' sliding along the arc, which the length alone leaves free
+        mean = 0.0
+        for sgm in range(1, n):
+            mean += lseg[sgm]
+        mean /= n - 1
+        mu_s = ELLIPSOID_SPACING_WEIGHT / max(mean, 1e-12)
+        objective = length + _spacing_penalty(nodes, mu_s)
         scale = 0.0
         for i in range(n):
             hz = up if i == 0 else (uq if i == n - 1 else None)
@@ -444,14 +480,20 @@ def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
                                 + basis[i, 2, a_] * useg[i, 2])
                 bu_out[i, a_] = (basis[i, 0, a_] * useg[i + 1, 0] + basis[i, 1, a_] * useg[i + 1, 1]
                                  + basis[i, 2, a_] * useg[i + 1, 2])
+            c_in = mu_s * (lseg[i] - mean) if i >= 1 else 0.0
+            c_out = mu_s * (lseg[i + 1] - mean) if i <= n - 2 else 0.0
             for a_ in range(2):
-                rhs[i, a_] = -(bu_in[i, a_] - bu_out[i, a_])
+                rhs[i, a_] = -(bu_in[i, a_] - bu_out[i, a_]) - (c_in * bu_in[i, a_] - c_out * bu_out[i, a_])
             for a_ in range(2):
                 for b_ in range(2):
                     btb = (basis[i, 0, a_] * basis[i, 0, b_] + basis[i, 1, a_] * basis[i, 1, b_]
                            + basis[i, 2, a_] * basis[i, 2, b_])
                     diag[i, a_, b_] = ((btb - bu_in[i, a_] * bu_in[i, b_]) / lseg[i]
                                        + (btb - bu_out[i, a_] * bu_out[i, b_]) / lseg[i + 1])
+                    if i >= 1:
+                        diag[i, a_, b_] += mu_s * bu_in[i, a_] * bu_in[i, b_]
+                    if i <= n - 2:
+                        diag[i, a_, b_] += mu_s * bu_out[i, a_] * bu_out[i, b_]
             scale = max(scale, diag[i, 0, 0] + diag[i, 1, 1])
         for i in range(n - 1):
             lv = lseg[i + 1]
@@ -459,7 +501,8 @@ def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
                 for b_ in range(2):
                     btb = (basis[i, 0, a_] * basis[i + 1, 0, b_] + basis[i, 1, a_] * basis[i + 1, 1, b_]
                            + basis[i, 2, a_] * basis[i + 1, 2, b_])
-                    off[i, a_, b_] = -(btb - bu_out[i, a_] * bu_in[i + 1, b_]) / lv
+                    off[i, a_, b_] = -(btb - bu_out[i, a_] * bu_in[i + 1, b_]) / lv \
+                        - mu_s * bu_out[i, a_] * bu_in[i + 1, b_]
         mu = ELLIPSOID_DAMPING * scale
         for i in range(n):
             diag[i, 0, 0] += mu
@@ -504,6 +547,7 @@ def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
         # Retract onto the surface, halving until the length decreases.
         t = 1.0
         new_length = length
+        new_objective = objective
         for _halving in range(20):
             for i in range(n):
                 for k in range(3):
@@ -512,15 +556,16 @@ def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
                 hz = up if i == 0 else (uq if i == n - 1 else None)
                 _project_to_surface(trial[i], centre, axes, radii, hz, u)
             new_length = _polyline_length(P, Q, trial)
-            if new_length <= length:
+            new_objective = new_length + _spacing_penalty(trial, mu_s)
+            if new_objective <= objective:
                 break
             t *= 0.5
-        if new_length > length:
+        if new_objective > objective:
             break
         for i in range(n):
             for k in range(3):
                 nodes[i, k] = trial[i, k]
-        change = length - new_length
+        change = objective - new_objective
         length = new_length
         if change < ELLIPSOID_TOLERANCE * length:
             break
