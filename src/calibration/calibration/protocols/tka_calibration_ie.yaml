@@ -4,9 +4,9 @@
 # starts from the settled unloaded state and jumps to 5 N m, then ramps.
 # Boundary conditions as in tka_envelope.yaml. SI units.
 # settle: Newton from near equilibrium (KneeModel.settle(method='newton')): on
-# ps_tka 7.8 s per evaluation of the three angles against 15.6 s by relaxation
-# alone, the rotations within 0.072 deg of each other (bench_calibration.py
-# --laxity-only, one run, both side by side). stall_increments: a relaxation whose
+# ps_tka 0.7 s per evaluation of the three angles against 10.7 s by relaxation
+# alone, the rotations within 0.151 deg of each other (bench_calibration.py
+# --laxity-only at b005f62, one run, both side by side). stall_increments: a relaxation whose
 # residual has not fallen by 10 % in 10 000 increments stops there instead of
 # running its 40 000; it was set when the 9 and 10 N m external-torque steps at
 # 60 deg limit-cycled with the medial condyle lifted off (ALC origin 12 mm
