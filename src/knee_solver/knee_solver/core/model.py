@@ -1218,6 +1218,13 @@ def _static_trial(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts
                      True, ws, idx, nf, r)
 
 
+def _loaded_coordinates(J: np.ndarray) -> np.ndarray:
+    """(n,) bool: the coordinates whose Jacobian row or column is nonzero beyond roundoff of its
+    largest entry (see :func:`_newton_direction`)."""
+    tiny = 1e-12 * float(np.max(np.abs(J), initial=0.0))
+    return (np.max(np.abs(J), axis=1) > tiny) | (np.max(np.abs(J), axis=0) > tiny)
+
+
 def _newton_direction(J: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Newton step ``dx`` with ``J dx = -r`` over the coordinates something loads.
 
@@ -1227,8 +1234,7 @@ def _newton_direction(J: np.ndarray, r: np.ndarray) -> np.ndarray:
     direct solve returns a huge, meaningless step (the step limit then shrinks it to a crawl);
     it is left where it is. The rest is solved directly, by least squares if still singular.
     """
-    tiny = 1e-12 * float(np.max(np.abs(J), initial=0.0))
-    live = (np.max(np.abs(J), axis=1) > tiny) | (np.max(np.abs(J), axis=0) > tiny)
+    live = _loaded_coordinates(J)
     dx = np.zeros_like(r)
     Jl = J[np.ix_(live, live)]
     try:
@@ -1247,8 +1253,7 @@ def _descent_direction(J: np.ndarray, r: np.ndarray) -> np.ndarray:
     the Levenberg-Marquardt step, Newton's where ``K`` is positive definite, a scaled
     steepest-descent step as ``mu`` grows. Unloaded coordinates as in :func:`_newton_direction`.
     """
-    tiny = 1e-12 * float(np.max(np.abs(J), initial=0.0))
-    live = (np.max(np.abs(J), axis=1) > tiny) | (np.max(np.abs(J), axis=0) > tiny)
+    live = _loaded_coordinates(J)
     K = -0.5 * (J + J.T)[np.ix_(live, live)]
     d = np.sqrt(np.abs(np.diag(K)))
     d[d == 0.0] = 1.0

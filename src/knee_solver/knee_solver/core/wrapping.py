@@ -454,7 +454,6 @@ def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
     minv = np.empty((2, 2))
     tmp = np.empty((2, 2))
     length = _polyline_length(P, Q, nodes)
-    objective = length
     for _iteration in range(ELLIPSOID_MAX_ITERATIONS):
         for sgm in range(n + 1):
             a = P if sgm == 0 else nodes[sgm - 1]
@@ -544,7 +543,7 @@ def wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes):
             biggest = max(biggest, abs(step[i, 0]), abs(step[i, 1]))
         if biggest < 1e-14 * length:
             break
-        # Retract onto the surface, halving until the length decreases.
+        # Retract onto the surface, halving until the objective decreases.
         t = 1.0
         new_length = length
         new_objective = objective
