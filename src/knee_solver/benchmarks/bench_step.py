@@ -53,10 +53,10 @@ def _time_contact_kernel(cact, R, p, v, w, F, M, stats, n):
 
 
 @njit(cache=True)
-def _time_select(cargs, cact, cref, R, p, margin_m, n):
+def _time_select(cargs, cact, cref, R, p, margin_m, floor_m, n):
     for _ in range(n):
         for k in range(cargs[3].shape[0]):
-            km._contact_select(cargs, cact, cref, R, p, margin_m, k)
+            km._contact_select(cargs, cact, cref, R, p, margin_m, floor_m, k)
 
 
 @njit(cache=True)
@@ -64,7 +64,7 @@ def _time_moved(cargs, cref, R, p, margin_m, n):
     c = 0
     for _ in range(n):
         for k in range(cargs[3].shape[0]):
-            c += km._pair_moved(cargs, cref, R, p, margin_m, k)
+            c += km._pair_moved(cargs[3], cargs[4], cref, R, p, margin_m, k)
     return c
 
 
@@ -105,11 +105,16 @@ def _part_times(m, n=200):
     stats = np.zeros((m.contact.n_pairs, ct.N_STATS))
     margin = float(m.options.contact_active_margin_m or 0.0)
     cargs = m.contact.kernel_args
+    floor = float(m.options.contact_near_m)
+    # scratch copies for the reselection, made once: copying inside the timed call would time
+    # the copy of the 24 MB distance grid too
+    cact_sel = tuple(np.array(a, copy=True) for a in cact)
+    cref_sel = cref.copy()
     out = {
         "contact_kernel": _best_s(lambda k: _time_contact_kernel(cact, R, p, v, w, F, M, stats, k), n),
         "contact_check": _best_s(lambda k: _time_moved(cargs, cref, R, p, margin, k), n),
-        "contact_select_all": _best_s(lambda k: _time_select(cargs, tuple(np.array(a, copy=True) for a in cact),
-                                                             cref.copy(), R, p, margin, k), max(n // 10, 2)),
+        "contact_select_all": _best_s(lambda k: _time_select(cargs, cact_sel, cref_sel, R, p, margin, floor, k),
+                                      max(n // 10, 2)),
         "ligaments": _best_s(lambda k: _time_ligaments(m._largs, R, p, v, w, m.node_x, m.node_v, ws,
                                                        *[a.copy() for a in wrap], False, k), n),
         "wrap_refresh": _best_s(lambda k: _time_ligaments(m._largs, R, p, v, w, m.node_x, m.node_v, ws,

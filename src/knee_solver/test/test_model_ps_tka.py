@@ -143,6 +143,147 @@ def test_contact_active_set_gives_exactly_the_full_evaluation(specimen):
     assert out["lateral"].normal_force_n > 10.0 and out["patellofemoral"].normal_force_n > 10.0
 
 
+def _rotation(axis_angle):
+    angle = np.linalg.norm(axis_angle)
+    if angle == 0.0:
+        return np.eye(3)
+    k = axis_angle / angle
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K @ K
+
+
+def test_contact_active_set_holds_every_sample_the_kernel_or_mass_scaling_needs_until_reselection(specimen):
+    """Select the active set at a loaded pose, then move the tibia and patella by random rigid
+    motions up to the largest that :func:`model._pair_moved` still accepts (each within a few
+    percent of the margin). At every moved pose the kernel on the active set gives bitwise the
+    full kernel's forces and stats, and every sample within the mass scaling's near-contact
+    distance (trilinear) is in the active set. The per-block screens make this depend on
+    which block a sample has moved into, so the motions are many and as large as allowed."""
+    cfg = rg.load_rig_config()
+    m = km.KneeModel(specimen, cfg)
+    kf.deep_knee_bend(m, duration_s=12.0, max_ticks=20)
+    R0, p0, v, w = m.body_states()
+    ka = m.contact.kernel_args
+    margin = float(m.options.contact_active_margin_m)
+    floor = float(m.options.contact_near_m)
+    cact = km.active_set_arrays(ka)
+    cref = np.zeros((m.contact.n_pairs, 12))
+    for k in range(m.contact.n_pairs):
+        km._contact_select(ka, cact, cref, R0, p0, margin, floor, k)
+    n_active = int(sum(cact[8][cact[6][cact[3][k, 5]]] - cact[8][cact[6][cact[3][k, 4]]]
+                       for k in range(m.contact.n_pairs)))
+    assert 0 < n_active < ka[9].shape[0] // 4
+    rng = np.random.default_rng(7)
+    centre = np.mean([ka[4][k, 3:6] for k in range(m.contact.n_pairs)], axis=0)
+    tested = 0
+    for _ in range(60):
+        R, p = R0.copy(), p0.copy()
+        rot = rng.normal(size=(3, 3)) * 1e-3
+        shift = rng.normal(size=(3, 3)) * 1e-4
+        lo, hi = 0.0, 1.0
+        for _ in range(30):     # the largest scale of this motion every pair still accepts
+            mid = 0.5 * (lo + hi)
+            for b, body in enumerate(("tibia", "patella")):
+                i = BODY_INDEX[body]
+                dR = _rotation(mid * rot[b])
+                R[i] = dR @ R0[i]
+                c = p0[i] + R0[i] @ centre
+                p[i] = c + dR @ (p0[i] - c) + mid * shift[b]
+            moved = any(km._pair_moved(ka[3], ka[4], cref, R, p, margin, k) for k in range(m.contact.n_pairs))
+            lo, hi = (lo, mid) if moved else (mid, hi)
+        for b, body in enumerate(("tibia", "patella")):
+            i = BODY_INDEX[body]
+            dR = _rotation(lo * rot[b])
+            R[i] = dR @ R0[i]
+            c = p0[i] + R0[i] @ centre
+            p[i] = c + dR @ (p0[i] - c) + lo * shift[b]
+        out = []
+        for args in (ka, cact):
+            F, M = np.zeros_like(p), np.zeros_like(p)
+            stats = np.zeros((m.contact.n_pairs, ct.N_STATS))
+            ct.contact_kernel(*args, R, p, v, w, F, M, stats)
+            out.append((F, M, stats))
+        for x, y in zip(*out):
+            np.testing.assert_array_equal(x, y)
+        # near-contact samples (what the selective mass scaling reads) are all active
+        for k in range(m.contact.n_pairs):
+            mst, slv, g = ka[3][k, 0], ka[3][k, 1], ka[3][k, 2]
+            A = R[mst].T @ R[slv]
+            t = R[mst].T @ (p[slv] - p[mst])
+            pts = ka[9][ka[8][ka[6][ka[3][k, 4]]]:ka[8][ka[6][ka[3][k, 5]]], :3]
+            uvw = ((pts @ A.T + t) - ka[2][g, :3]) * ka[2][g, 4]
+            near = [tuple(pts[n]) for n in range(pts.shape[0])
+                    if ct._trilinear_index(ka[0], ka[1][g, 0], ka[1][g, 1], ka[1][g, 2], ka[1][g, 3],
+                                           *uvw[n]) <= floor]
+            active_pts = cact[9][cact[8][cact[6][cact[3][k, 4]]]:cact[8][cact[6][cact[3][k, 5]]], :3]
+            active = {tuple(x) for x in active_pts}
+            assert all(x in active for x in near), k
+            tested += len(near)
+    assert tested > 1000
+
+
+def _reachable_blocks(x, r, n_nodes, n_blocks):
+    """Brute force: the screen blocks the kernel may look up for an index coordinate within r of x."""
+    block = ct.SCREEN_BLOCK_CELLS
+    lo, hi = max(x - r, 0.0), min(x + r, n_nodes - 1.0 - 1e-9)
+    return [b for b in range(n_blocks) if lo <= hi and b * block <= hi and (b + 1) * block > lo]
+
+
+def test_contact_selection_leaves_out_only_samples_above_every_screen_they_can_reach(specimen):
+    """The invariant behind the active set, checked against brute force at a loaded pose: a
+    sample left out has trilinear phi above the margin plus the larger of the near-contact
+    floor and every block screen within the margin's reach; and ``_screen_near`` returns at
+    least the largest such screen for index points on and around block edges and the box."""
+    cfg = rg.load_rig_config()
+    m = km.KneeModel(specimen, cfg)
+    kf.deep_knee_bend(m, duration_s=12.0, max_ticks=20)
+    R, p, _, _ = m.body_states()
+    ka = m.contact.kernel_args
+    gi, gr, blocks = ka[1][0], ka[2][0], ka[11]
+    margin = float(m.options.contact_active_margin_m)
+    floor = float(m.options.contact_near_m)
+    r = margin * gr[4]
+    nb = gi[5:8]
+    shape = gi[1:4]
+
+    def brute(u):
+        best = -np.inf
+        for i in _reachable_blocks(u[0], r, shape[0], nb[0]):
+            for j in _reachable_blocks(u[1], r, shape[1], nb[1]):
+                for k in _reachable_blocks(u[2], r, shape[2], nb[2]):
+                    best = max(best, blocks[gi[4] + (i * nb[1] + j) * nb[2] + k])
+        return best
+
+    rng = np.random.default_rng(3)
+    block = ct.SCREEN_BLOCK_CELLS
+    edges = rng.integers(0, nb, size=(300, 3)) * block + rng.uniform(-0.4, 0.4, size=(300, 3))
+    anywhere = rng.uniform(-2.0, shape + 1.0, size=(300, 3))
+    for u in np.vstack([edges, anywhere]):
+        assert km._screen_near(blocks, gi, *u, r) >= brute(u), u
+    cact = km.active_set_arrays(ka)
+    cref = np.zeros((m.contact.n_pairs, 12))
+    n_out = n_floor = 0
+    for k in range(m.contact.n_pairs):
+        km._contact_select(ka, cact, cref, R, p, margin, floor, k)
+        mst, slv = ka[3][k, 0], ka[3][k, 1]
+        A = R[mst].T @ R[slv]
+        t = R[mst].T @ (p[slv] - p[mst])
+        pts = ka[9][ka[8][ka[6][ka[3][k, 4]]]:ka[8][ka[6][ka[3][k, 5]]], :3]
+        active = {tuple(x) for x in cact[9][cact[8][cact[6][cact[3][k, 4]]]:cact[8][cact[6][cact[3][k, 5]]], :3]}
+        uvw = ((pts @ A.T + t) - gr[:3]) * gr[4]
+        for n in range(pts.shape[0]):
+            if tuple(pts[n]) in active:
+                continue
+            phi = ct._trilinear_index(ka[0], gi[0], gi[1], gi[2], gi[3], *uvw[n])
+            if phi > margin + gr[5]:
+                continue         # beyond the largest screen: nothing to check
+            near = brute(uvw[n])
+            assert phi > margin + max(floor, near), (k, n, phi, near)
+            n_out += 1
+            n_floor += near < floor
+    assert n_out > 100 and n_floor > 0, (n_out, n_floor)
+
+
 def test_deep_knee_bend_reaches_deep_flexion_and_returns(specimen):
     """KKS deep knee bend, 12 s, 200 N total hip load, ankle loads under PI control at zero,
     quadriceps travel from a flexion loop: flexion 10 -> >= 100 deg -> back within 5 deg,

@@ -114,6 +114,8 @@ def fibre_strain_energy_j(strain, stiffness_n_per_strain, transition_strain, sla
 
 # ---------------------------------------------------------------- contact active set
 
+_SCREEN_BLOCK = ct.SCREEN_BLOCK_CELLS
+
 @njit(cache=True)
 def _pair_map(R, p, m, s, A, t):
     for i in range(3):
@@ -127,7 +129,7 @@ def _pair_map(R, p, m, s, A, t):
 
 
 @njit(cache=True)
-def _pair_moved(cargs, cref, R, p, margin_m, k):
+def _pair_moved(pair_int, pair_real, cref, R, p, margin_m, k):
     """True when a slave point of pair ``k`` may have moved by more than the active-set margin allows.
 
     ``cref`` (n_pairs, 12): slave-to-master map (A row major, t) at the pair's
@@ -140,10 +142,8 @@ def _pair_moved(cargs, cref, R, p, margin_m, k):
     the tibia's is ~0.4 m from the joint.) The trilinear field is
     sqrt(3)-Lipschitz, so a sample left out (trilinear phi > screen + margin
     at selection) stays above the kernel's screen while
-    ``sqrt(3) * that bound < margin``.
+    ``sqrt(3) * that bound < margin``. ``pair_int``, ``pair_real``: ``ContactModel.kernel_args[3:5]``.
     """
-    pair_int = cargs[3]
-    pair_real = cargs[4]
     if not (cref[k, 0] == cref[k, 0]):
         return True
     A = np.empty((3, 3))
@@ -183,14 +183,22 @@ def active_set_arrays(kernel_args):
     p = np.zeros((B.N_BODIES, 3))
     cref = np.zeros((n_pairs, 12))
     for k in range(n_pairs):
-        _contact_select(kernel_args, cact, cref, R, p, math.inf, k)
+        _contact_select(kernel_args, cact, cref, R, p, math.inf, 0.0, k)
     return cact
 
 
 @njit(cache=True)
-def _contact_select(cargs, cact, cref, R, p, margin_m, k):
+def _contact_select(cargs, cact, cref, R, p, margin_m, floor_m, k):
     """Fill pair ``k``'s slots of the active-set arrays ``cact`` with its samples whose trilinear phi is at most
-    the grid's screen plus ``margin_m``.
+    ``margin_m`` plus the larger of ``floor_m`` and the kernel's screen near the sample.
+
+    "Near the sample": the largest per-block screen (``sdf.SignedDistanceGrid.screen_blocks_m``)
+    of the blocks the sample can reach while :func:`_pair_moved` is False (it moves less than
+    ``margin_m`` meanwhile). A sample left out therefore stays above the screen of whatever block
+    it is in, which the kernel skips, and above ``floor_m``: the selective mass scaling reads the
+    samples within its near-contact distance from the active set, so it passes that distance.
+    (The grid's largest screen, a third of a spacing at the component's rims, is 8x its
+    smallest; using it everywhere kept about twice the samples the kernel then screens out.)
 
     Clusters and patches keep their original bounding spheres (they still
     bound the subset) and the samples their original order, so
@@ -240,7 +248,10 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, k):
     ox = grid_real[g, 0]
     oy = grid_real[g, 1]
     oz = grid_real[g, 2]
-    reach = margin_m + grid_real[g, 5]
+    reach = margin_m + max(floor_m, grid_real[g, 5])
+    # at or below this every block's screen passes: no block lookup
+    reach_low = margin_m + max(floor_m, grid_real[g, 6])
+    screen_blocks = cargs[11]
     a_pair_int[k, 4] = n_cl
     for cl in range(pair_int[k, 4], pair_int[k, 5]):
         bx, by, bz = cluster_real[cl, 0], cluster_real[cl, 1], cluster_real[cl, 2]
@@ -264,12 +275,14 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, k):
             samples_before = n_sa
             for n in range(patch_sample_start[q], patch_sample_start[q + 1]):
                 sx, sy, sz = sample_real[n, 0], sample_real[n, 1], sample_real[n, 2]
-                phi = ct._trilinear_index(
-                    grid_values, off, nx, ny, nz,
-                    ((A[0, 0] * sx + A[0, 1] * sy + A[0, 2] * sz + t[0]) - ox) * inv_h,
-                    ((A[1, 0] * sx + A[1, 1] * sy + A[1, 2] * sz + t[1]) - oy) * inv_h,
-                    ((A[2, 0] * sx + A[2, 1] * sy + A[2, 2] * sz + t[2]) - oz) * inv_h)
+                u = ((A[0, 0] * sx + A[0, 1] * sy + A[0, 2] * sz + t[0]) - ox) * inv_h
+                v = ((A[1, 0] * sx + A[1, 1] * sy + A[1, 2] * sz + t[1]) - oy) * inv_h
+                w = ((A[2, 0] * sx + A[2, 1] * sy + A[2, 2] * sz + t[2]) - oz) * inv_h
+                phi = ct._trilinear_index(grid_values, off, nx, ny, nz, u, v, w)
                 if phi > reach:
+                    continue
+                if phi > reach_low and phi > margin_m + max(floor_m, _screen_near(
+                        screen_blocks, grid_int[g], u, v, w, margin_m * inv_h)):
                     continue
                 for c in range(sample_real.shape[1]):
                     a_sample_real[n_sa, c] = sample_real[n, c]
@@ -289,14 +302,46 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, k):
 
 
 @njit(cache=True)
-def _contact_update(cargs, cact, cref, R, p, margin_m):
+def _block_range(x, r, n_blocks):
+    """First and last screen block (along one axis) holding a grid-index coordinate within ``r`` of ``x``."""
+    if x + r < 0.0:
+        return 0, -1
+    return int(max(x - r, 0.0)) // _SCREEN_BLOCK, min(int(x + r) // _SCREEN_BLOCK, n_blocks - 1)
+
+
+@njit(cache=True)
+def _screen_near(screen_blocks, grid_int_row, u, v, w, r):
+    """Largest kernel screen (m) over the screen blocks within ``r`` grid steps of index point (u, v, w).
+
+    ``grid_int_row``: the grid's row of ``kernel_args[1]``. The kernel looks a sample up in block
+    ``int(u) // SCREEN_BLOCK_CELLS`` (per axis), and only inside the grid box, so the range is
+    clamped to the blocks. -inf when no block is in reach.
+    """
+    boff = grid_int_row[4]
+    nby = grid_int_row[6]
+    nbz = grid_int_row[7]
+    i0, i1 = _block_range(u, r, grid_int_row[5])
+    j0, j1 = _block_range(v, r, nby)
+    k0, k1 = _block_range(w, r, nbz)
+    best = -math.inf
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            for k in range(k0, k1 + 1):
+                best = max(best, screen_blocks[boff + (i * nby + j) * nbz + k])
+    return best
+
+
+@njit(cache=True)
+def _contact_update(cargs, cact, cref, R, p, margin_m, floor_m):
     """Reselect the active set of every pair that may have moved too far (:func:`_pair_moved`).
 
     Returns the number of pairs reselected."""
     n = 0
-    for k in range(cargs[3].shape[0]):
-        if _pair_moved(cargs, cref, R, p, margin_m, k):
-            _contact_select(cargs, cact, cref, R, p, margin_m, k)
+    pair_int = cargs[3]
+    pair_real = cargs[4]
+    for k in range(pair_int.shape[0]):
+        if _pair_moved(pair_int, pair_real, cref, R, p, margin_m, k):
+            _contact_select(cargs, cact, cref, R, p, margin_m, floor_m, k)
             n += 1
     return n
 
@@ -413,7 +458,7 @@ def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx
     _zero(ws.node_f)
     margin = prm.contact_margin_m[0]
     if margin > 0.0:
-        _contact_update(cargs, cact, cref, R, p, margin)
+        _contact_update(cargs, cact, cref, R, p, margin, prm.mass_scaling[6])
         ct.contact_kernel(*cact, R, p, ws.v, ws.w, ws.Fc, ws.Mc, ws.stats)
     else:
         ct.contact_kernel(*cargs, R, p, ws.v, ws.w, ws.Fc, ws.Mc, ws.stats)
@@ -442,14 +487,17 @@ def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx
             ws.Mh[TIBIA, i] += hold_m * e1[i]
             ws.Mh[FEMUR, i] -= hold_m * e1[i]
     # generalized forces per group
+    bl = rig.body_link
+    anc = rig.ancestor
+    jty = rig.jtype
     _zero(ws.Qc)
     _zero(ws.Ql)
     _zero(ws.Qe)
     _zero(ws.Qh)
-    rg.rig_project_wrench_from_links(rig, ws.Lax, ws.Lorg, ws.Fc, ws.Mc, p, ws.Qc)
-    rg.rig_project_wrench_from_links(rig, ws.Lax, ws.Lorg, ws.Fl, ws.Ml, p, ws.Ql)
-    rg.rig_project_wrench_from_links(rig, ws.Lax, ws.Lorg, prm.body_force_n, prm.body_moment_nm, p, ws.Qe)
-    rg.rig_project_wrench_from_links(rig, ws.Lax, ws.Lorg, ws.Fh, ws.Mh, p, ws.Qh)
+    rg.rig_project_wrench_from_links(bl, anc, jty, ws.Lax, ws.Lorg, ws.Fc, ws.Mc, p, ws.Qc)
+    rg.rig_project_wrench_from_links(bl, anc, jty, ws.Lax, ws.Lorg, ws.Fl, ws.Ml, p, ws.Ql)
+    rg.rig_project_wrench_from_links(bl, anc, jty, ws.Lax, ws.Lorg, prm.body_force_n, prm.body_moment_nm, p, ws.Qe)
+    rg.rig_project_wrench_from_links(bl, anc, jty, ws.Lax, ws.Lorg, ws.Fh, ws.Mh, p, ws.Qh)
     rg.actuator_split_forces(rig, prm.mode, q, qd, act, ws.Qa, ws.Qloss, ws.load)
     rg.rig_dynamics_from_links(rig, q, qd, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.Lalb, ws.Lab, ws.Lax, ws.Lorg,
                                ws.Mm, ws.h)
@@ -557,10 +605,12 @@ def _solve3(A, b, x):
 
 
 @njit(cache=True)
-def _point_jacobians(rig, Lax, Lorg, body, x, pc, Jt, Jr):
+def _point_jacobians(body_link, ancestor, jtype, Lax, Lorg, body, x, pc, Jt, Jr):
     """Linear (3, 13) and angular (3, 13) velocity Jacobians of a point x fixed to a body.
 
     Generalized velocity ``u = (qd (7), patella COM velocity (3), patella angular velocity (3))``.
+    ``body_link``, ``ancestor``, ``jtype``: those fields of the ``RigModel``. (Passing the whole
+    29-array ``RigModel`` to a numba function costs ~0.5 us a call, ten times this function's work.)
     """
     for i in range(3):
         for j in range(13):
@@ -581,11 +631,11 @@ def _point_jacobians(rig, Lax, Lorg, body, x, pc, Jt, Jr):
         Jt[2, 10] = r1
         Jt[2, 11] = -r0
         return
-    k = rig.body_link[body]
+    k = body_link[body]
     for j in range(7):
-        if not rig.ancestor[k, j]:
+        if not ancestor[k, j]:
             continue
-        if rig.jtype[j] == 0:
+        if jtype[j] == 0:
             d0 = x[0] - Lorg[j, 0]
             d1 = x[1] - Lorg[j, 1]
             d2 = x[2] - Lorg[j, 2]
@@ -679,6 +729,9 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
     nw = np.empty(3)
     d = np.empty(3)
     near_idx = np.empty(cact[9].shape[0], dtype=np.int64)
+    bl = rig.body_link
+    anc = rig.ancestor
+    jty = rig.jtype
     k_load = 0.0      # N m/rad, load stiffness bound of the forces on the patella
     for k in range(pair_int.shape[0]):
         m = pair_int[k, 0]
@@ -786,8 +839,8 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
                               + (ws.stats[k, ct.STAT_COP + 2] - pc[2]) ** 2)
             k_load += fnorm * lever
         c_fr = pair_real[k, 2] * normal_force / v_scale
-        _point_jacobians(rig, ws.Lax, ws.Lorg, sl, x, pc, Jt, Jr)
-        _point_jacobians(rig, ws.Lax, ws.Lorg, m, x, pc, Jt2, Jr2)
+        _point_jacobians(bl, anc, jty, ws.Lax, ws.Lorg, sl, x, pc, Jt, Jr)
+        _point_jacobians(bl, anc, jty, ws.Lax, ws.Lorg, m, x, pc, Jt2, Jr2)
         for i in range(3):
             for j in range(13):
                 J6[i, j] = Jt[i, j] - Jt2[i, j]
@@ -834,8 +887,8 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
             continue
         for i in range(3):
             u[i] /= ln
-        _point_jacobians(rig, ws.Lax, ws.Lorg, a_, xa, pc, Jt, Jr)
-        _point_jacobians(rig, ws.Lax, ws.Lorg, b_, xb, pc, Jt2, Jr2)
+        _point_jacobians(bl, anc, jty, ws.Lax, ws.Lorg, a_, xa, pc, Jt, Jr)
+        _point_jacobians(bl, anc, jty, ws.Lax, ws.Lorg, b_, xb, pc, Jt2, Jr2)
         if fibre_is_membrane[f]:
             kf = fk[f] * n_seg / fl0[f]
             for j in range(13):
@@ -865,8 +918,8 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
         a = prm.hold_axis_femur
         for i in range(3):
             u[i] = R[FEMUR, i, 0] * a[0] + R[FEMUR, i, 1] * a[1] + R[FEMUR, i, 2] * a[2]
-        _point_jacobians(rig, ws.Lax, ws.Lorg, TIBIA, p[TIBIA], pc, Jt, Jr)
-        _point_jacobians(rig, ws.Lax, ws.Lorg, FEMUR, p[FEMUR], pc, Jt2, Jr2)
+        _point_jacobians(bl, anc, jty, ws.Lax, ws.Lorg, TIBIA, p[TIBIA], pc, Jt, Jr)
+        _point_jacobians(bl, anc, jty, ws.Lax, ws.Lorg, FEMUR, p[FEMUR], pc, Jt2, Jr2)
         for j in range(13):
             Je[0, j] = u[0] * (Jr[0, j] - Jr2[0, j]) + u[1] * (Jr[1, j] - Jr2[1, j]) + u[2] * (Jr[2, j] - Jr2[2, j])
         _add_outer(madd, prm.hold[2] / wa2 + prm.hold[3] * cfac, Je, 1)

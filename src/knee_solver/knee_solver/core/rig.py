@@ -906,17 +906,22 @@ def rig_body_states(rig, q, qd, R_out, p_out, v_out, w_out):
 
 
 @njit(cache=True)
-def rig_project_wrench_from_links(rig, ax, org, F_body, M_body, p_body, Q):
-    """:func:`rig_project_wrench` from the joint axes and origins of :func:`rig_links`."""
+def rig_project_wrench_from_links(body_link, ancestor, jtype, ax, org, F_body, M_body, p_body, Q):
+    """:func:`rig_project_wrench` from the joint axes and origins of :func:`rig_links`.
+
+    ``body_link``, ``ancestor``, ``jtype``: those fields of the ``RigModel`` (the solver step
+    calls this four times an increment; passing the whole 29-array ``RigModel`` to a numba
+    function costs ~0.5 us a call).
+    """
     n = ax.shape[0]
-    for b in range(rig.body_link.shape[0]):
-        k = rig.body_link[b]
+    for b in range(body_link.shape[0]):
+        k = body_link[b]
         if k < 0:
             continue
         for j in range(n):
-            if not rig.ancestor[k, j]:
+            if not ancestor[k, j]:
                 continue
-            if rig.jtype[j] == 0:
+            if jtype[j] == 0:
                 d0 = p_body[b, 0] - org[j, 0]
                 d1 = p_body[b, 1] - org[j, 1]
                 d2 = p_body[b, 2] - org[j, 2]
@@ -951,7 +956,7 @@ def rig_project_wrench(rig, q, F_body, M_body, p_body, Q):
     ax = np.empty((n, 3))
     org = np.empty((n, 3))
     rig_links(rig, q, np.zeros(n), R, p, w, v, alb, ab, ax, org)
-    rig_project_wrench_from_links(rig, ax, org, F_body, M_body, p_body, Q)
+    rig_project_wrench_from_links(rig.body_link, rig.ancestor, rig.jtype, ax, org, F_body, M_body, p_body, Q)
 
 
 @njit(cache=True)
