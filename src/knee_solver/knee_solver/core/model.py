@@ -136,10 +136,14 @@ def _pair_moved(pair_int, pair_real, cref, R, p, margin_m, k):
     last selection (NaN: none yet). A slave point x of the pair's sample sphere
     (centre c, radius r, slave frame) moves in the master frame by
     ``dA x + dt = (dA c + dt) + dA (x - c)``, at most
-    ``|dA c + dt| + ||dA||_F r``: the motion of the sphere's centre plus its
-    rotation over the radius. (Bounding ``dA x`` by ``||dA||_F (|c| + r)``
+    ``|dA c + dt| + ||dA||_2 r``: the motion of the sphere's centre plus its
+    rotation over the radius. (Bounding ``dA x`` by ``||dA||_2 (|c| + r)``
     instead charges the rotation over the distance to the slave origin --
-    the tibia's is ~0.4 m from the joint.) The trilinear field is
+    the tibia's is ~0.4 m from the joint.) A and its reference are rotations, so
+    ``dA = A_ref (A_ref^T A - I)`` and ``||dA||_2 = 2 sin(theta / 2) = ||dA||_F / sqrt(2)``
+    for the angle theta between them (a 1e-9 relative allowance covers roundoff in
+    their orthogonality); the Frobenius norm alone overstates the rotation by sqrt(2)
+    and reselected the pairs that much more often. The trilinear field is
     sqrt(3)-Lipschitz, so a sample left out (trilinear phi > screen + margin
     at selection) stays above the kernel's screen while
     ``sqrt(3) * that bound < margin``. ``pair_int``, ``pair_real``: ``ContactModel.kernel_args[3:5]``.
@@ -159,7 +163,7 @@ def _pair_moved(pair_int, pair_real, cref, R, p, margin_m, k):
         for j in range(3):
             dci += (A[i, j] - cref[k, 3 * i + j]) * pair_real[k, 3 + j]
         dc2 += dci * dci
-    bound = math.sqrt(dc2) + math.sqrt(da) * pair_real[k, 6]
+    bound = math.sqrt(dc2) + math.sqrt(0.5 * da) * (1.0 + 1e-9) * pair_real[k, 6]
     return math.sqrt(3.0) * bound >= margin_m
 
 
