@@ -655,9 +655,24 @@ def _point_jacobians(body_link, ancestor, jtype, Lax, Lorg, body, x, pc, Jt, Jr)
 
 @njit(cache=True)
 def _add_outer(M, c, J, n_rows):
-    """``M += c J[:n_rows]^T J[:n_rows]`` for J (>= n_rows, 13)."""
+    """``M += c J[:n_rows]^T J[:n_rows]`` for J (>= n_rows, 13).
+
+    Only the columns of J with a nonzero entry are visited: a fibre's or contact's Jacobian
+    touches the coordinates of two bodies' chains, often 6-9 of the 13, and this runs ~60 times
+    per mass update.
+    """
+    cols = np.empty(13, dtype=np.int64)
+    n = 0
     for a in range(13):
-        for b in range(13):
+        for i in range(n_rows):
+            if J[i, a] != 0.0:
+                cols[n] = a
+                n += 1
+                break
+    for x in range(n):
+        a = cols[x]
+        for y in range(n):
+            b = cols[y]
             acc = 0.0
             for i in range(n_rows):
                 acc += J[i, a] * J[i, b]
