@@ -152,6 +152,16 @@ def _rotation(axis_angle):
     return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K @ K
 
 
+def _move_slaves(R, p, R0, p0, centre, rot, shift):
+    """Tibia and patella (rows 0, 1 of ``rot``/``shift``) rotated about ``centre`` (tibia frame) and shifted."""
+    for b, body in enumerate(("tibia", "patella")):
+        i = BODY_INDEX[body]
+        dR = _rotation(rot[b])
+        R[i] = dR @ R0[i]
+        c = p0[i] + R0[i] @ centre
+        p[i] = c + dR @ (p0[i] - c) + shift[b]
+
+
 def test_contact_active_set_holds_every_sample_the_kernel_or_mass_scaling_needs_until_reselection(specimen):
     """Select the active set at a loaded pose, then move the tibia and patella by random rigid
     motions up to the largest that :func:`model._pair_moved` still accepts (each within a few
@@ -183,20 +193,10 @@ def test_contact_active_set_holds_every_sample_the_kernel_or_mass_scaling_needs_
         lo, hi = 0.0, 1.0
         for _ in range(30):     # the largest scale of this motion every pair still accepts
             mid = 0.5 * (lo + hi)
-            for b, body in enumerate(("tibia", "patella")):
-                i = BODY_INDEX[body]
-                dR = _rotation(mid * rot[b])
-                R[i] = dR @ R0[i]
-                c = p0[i] + R0[i] @ centre
-                p[i] = c + dR @ (p0[i] - c) + mid * shift[b]
+            _move_slaves(R, p, R0, p0, centre, mid * rot, mid * shift)
             moved = any(km._pair_moved(ka[3], ka[4], cref, R, p, margin, k) for k in range(m.contact.n_pairs))
             lo, hi = (lo, mid) if moved else (mid, hi)
-        for b, body in enumerate(("tibia", "patella")):
-            i = BODY_INDEX[body]
-            dR = _rotation(lo * rot[b])
-            R[i] = dR @ R0[i]
-            c = p0[i] + R0[i] @ centre
-            p[i] = c + dR @ (p0[i] - c) + lo * shift[b]
+        _move_slaves(R, p, R0, p0, centre, lo * rot, lo * shift)
         out = []
         for args in (ka, cact):
             F, M = np.zeros_like(p), np.zeros_like(p)
