@@ -18,6 +18,7 @@ from knee_solver.core import contact as ct
 from knee_solver.core import ligament as lg
 from knee_solver.core import model as km
 from knee_solver.core import rig as rg
+from knee_solver.core import sdf
 from knee_solver.core.bodies import BODY_INDEX
 from knee_solver.core.specimen import bundled_specimen_path, load_specimen
 
@@ -143,6 +144,20 @@ def test_contact_active_set_gives_exactly_the_full_evaluation(specimen):
     assert out["lateral"].normal_force_n > 10.0 and out["patellofemoral"].normal_force_n > 10.0
 
 
+@pytest.fixture(scope="module")
+def early_dkb_state(specimen):
+    """A model 20 ticks into the deep knee bend (tibiofemoral and patellofemoral contact loaded)."""
+    m = km.KneeModel(specimen, rg.load_rig_config())
+    kf.deep_knee_bend(m, duration_s=12.0, max_ticks=20)
+    return m, m.body_states()
+
+
+def _pair_samples(args, k):
+    """Slave-frame points (n, 3) of pair k's samples in contact kernel arrays (full or active set)."""
+    first, end = args[6][args[3][k, 4]], args[6][args[3][k, 5]]
+    return args[9][args[8][first]:args[8][end], :3]
+
+
 def _rotation(axis_angle):
     angle = np.linalg.norm(axis_angle)
     if angle == 0.0:
@@ -162,17 +177,14 @@ def _move_slaves(R, p, R0, p0, centre, rot, shift):
         p[i] = c + dR @ (p0[i] - c) + shift[b]
 
 
-def test_contact_active_set_holds_every_sample_the_kernel_or_mass_scaling_needs_until_reselection(specimen):
+def test_contact_active_set_holds_every_sample_the_kernel_or_mass_scaling_needs_until_reselection(early_dkb_state):
     """Select the active set at a loaded pose, then move the tibia and patella by random rigid
     motions up to the largest that :func:`model._pair_moved` still accepts (each within a few
     percent of the margin). At every moved pose the kernel on the active set gives bitwise the
     full kernel's forces and stats, and every sample within the mass scaling's near-contact
     distance (trilinear) is in the active set. The per-block screens make this depend on
     which block a sample has moved into, so the motions are many and as large as allowed."""
-    cfg = rg.load_rig_config()
-    m = km.KneeModel(specimen, cfg)
-    kf.deep_knee_bend(m, duration_s=12.0, max_ticks=20)
-    R0, p0, v, w = m.body_states()
+    m, (R0, p0, v, w) = early_dkb_state
     ka = m.contact.kernel_args
     margin = float(m.options.contact_active_margin_m)
     floor = float(m.options.contact_near_m)
@@ -180,8 +192,7 @@ def test_contact_active_set_holds_every_sample_the_kernel_or_mass_scaling_needs_
     cref = np.zeros((m.contact.n_pairs, 12))
     for k in range(m.contact.n_pairs):
         km._contact_select(ka, cact, cref, R0, p0, margin, floor, k)
-    n_active = int(sum(cact[8][cact[6][cact[3][k, 5]]] - cact[8][cact[6][cact[3][k, 4]]]
-                       for k in range(m.contact.n_pairs)))
+    n_active = sum(_pair_samples(cact, k).shape[0] for k in range(m.contact.n_pairs))
     assert 0 < n_active < ka[9].shape[0] // 4
     rng = np.random.default_rng(7)
     centre = np.mean([ka[4][k, 3:6] for k in range(m.contact.n_pairs)], axis=0)
@@ -210,13 +221,12 @@ def test_contact_active_set_holds_every_sample_the_kernel_or_mass_scaling_needs_
             mst, slv, g = ka[3][k, 0], ka[3][k, 1], ka[3][k, 2]
             A = R[mst].T @ R[slv]
             t = R[mst].T @ (p[slv] - p[mst])
-            pts = ka[9][ka[8][ka[6][ka[3][k, 4]]]:ka[8][ka[6][ka[3][k, 5]]], :3]
+            pts = _pair_samples(ka, k)
             uvw = ((pts @ A.T + t) - ka[2][g, :3]) * ka[2][g, 4]
             near = [tuple(pts[n]) for n in range(pts.shape[0])
                     if ct._trilinear_index(ka[0], ka[1][g, 0], ka[1][g, 1], ka[1][g, 2], ka[1][g, 3],
                                            *uvw[n]) <= floor]
-            active_pts = cact[9][cact[8][cact[6][cact[3][k, 4]]]:cact[8][cact[6][cact[3][k, 5]]], :3]
-            active = {tuple(x) for x in active_pts}
+            active = {tuple(x) for x in _pair_samples(cact, k)}
             assert all(x in active for x in near), k
             tested += len(near)
     assert tested > 1000
@@ -224,20 +234,17 @@ def test_contact_active_set_holds_every_sample_the_kernel_or_mass_scaling_needs_
 
 def _reachable_blocks(x, r, n_nodes, n_blocks):
     """Brute force: the screen blocks the kernel may look up for an index coordinate within r of x."""
-    block = ct.SCREEN_BLOCK_CELLS
+    block = sdf.SCREEN_BLOCK_CELLS
     lo, hi = max(x - r, 0.0), min(x + r, n_nodes - 1.0 - 1e-9)
     return [b for b in range(n_blocks) if lo <= hi and b * block <= hi and (b + 1) * block > lo]
 
 
-def test_contact_selection_leaves_out_only_samples_above_every_screen_they_can_reach(specimen):
+def test_contact_selection_leaves_out_only_samples_above_every_screen_they_can_reach(early_dkb_state):
     """The invariant behind the active set, checked against brute force at a loaded pose: a
     sample left out has trilinear phi above the margin plus the larger of the near-contact
     floor and every block screen within the margin's reach; and ``_screen_near`` returns at
     least the largest such screen for index points on and around block edges and the box."""
-    cfg = rg.load_rig_config()
-    m = km.KneeModel(specimen, cfg)
-    kf.deep_knee_bend(m, duration_s=12.0, max_ticks=20)
-    R, p, _, _ = m.body_states()
+    m, (R, p, _, _) = early_dkb_state
     ka = m.contact.kernel_args
     gi, gr, blocks = ka[1][0], ka[2][0], ka[11]
     margin = float(m.options.contact_active_margin_m)
@@ -255,7 +262,7 @@ def test_contact_selection_leaves_out_only_samples_above_every_screen_they_can_r
         return best
 
     rng = np.random.default_rng(3)
-    block = ct.SCREEN_BLOCK_CELLS
+    block = sdf.SCREEN_BLOCK_CELLS
     edges = rng.integers(0, nb, size=(300, 3)) * block + rng.uniform(-0.4, 0.4, size=(300, 3))
     anywhere = rng.uniform(-2.0, shape + 1.0, size=(300, 3))
     for u in np.vstack([edges, anywhere]):
@@ -268,8 +275,8 @@ def test_contact_selection_leaves_out_only_samples_above_every_screen_they_can_r
         mst, slv = ka[3][k, 0], ka[3][k, 1]
         A = R[mst].T @ R[slv]
         t = R[mst].T @ (p[slv] - p[mst])
-        pts = ka[9][ka[8][ka[6][ka[3][k, 4]]]:ka[8][ka[6][ka[3][k, 5]]], :3]
-        active = {tuple(x) for x in cact[9][cact[8][cact[6][cact[3][k, 4]]]:cact[8][cact[6][cact[3][k, 5]]], :3]}
+        pts = _pair_samples(ka, k)
+        active = {tuple(x) for x in _pair_samples(cact, k)}
         uvw = ((pts @ A.T + t) - gr[:3]) * gr[4]
         for n in range(pts.shape[0]):
             if tuple(pts[n]) in active:

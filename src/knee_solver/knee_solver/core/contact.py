@@ -119,7 +119,7 @@ STAT_N_CONTACT = 10  # number of samples in contact
 N_STATS = 11
 
 _SQRT3 = math.sqrt(3.0)
-_BLOCK = SCREEN_BLOCK_CELLS = sdf.SCREEN_BLOCK_CELLS
+_BLOCK = sdf.SCREEN_BLOCK_CELLS
 
 
 def foundation_modulus_pa(elastic_modulus_pa: float, poissons_ratio: float) -> float:

@@ -76,6 +76,7 @@ from . import integrator as itg
 from . import kinematics as kin
 from . import ligament as lg
 from . import rig as rg
+from . import sdf
 from .membrane import MembraneParams
 from .spatial import matrix_to_quat, quat_integrate, quat_to_matrix
 
@@ -114,7 +115,7 @@ def fibre_strain_energy_j(strain, stiffness_n_per_strain, transition_strain, sla
 
 # ---------------------------------------------------------------- contact active set
 
-_SCREEN_BLOCK = ct.SCREEN_BLOCK_CELLS
+_SCREEN_BLOCK = sdf.SCREEN_BLOCK_CELLS
 
 @njit(cache=True)
 def _pair_map(R, p, m, s, A, t):
