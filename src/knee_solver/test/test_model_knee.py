@@ -103,7 +103,7 @@ def dkb_flexion_target_rad(t_s, duration_s, low_rad=np.radians(10.0), high_rad=n
 
 
 def deep_knee_bend(model, *, duration_s=10.0, hip_load_n=-200.0, low_deg=10.0, high_deg=115.0,
-                   record_every_ticks=10, max_ticks=None, moment_arm_m=0.04):
+                   record_every_ticks=10, max_ticks=None, moment_arm_m=0.04, on_tick=None):
     """Run a KKS deep knee bend with load channels under PI control at a 5 ms tick.
 
     ``hip_load_n`` (negative: compressive) is the total vertical load at the hip: the hip
@@ -114,7 +114,7 @@ def deep_knee_bend(model, *, duration_s=10.0, hip_load_n=-200.0, low_deg=10.0, h
     flexion torque, I-E torque and M-L load are held at zero; the quadriceps travel is
     driven by a PI loop on knee flexion (set point ``dkb_flexion_target_rad``), as the
     KKS's flexion controller does through the quadriceps position channel. Each tick is
-    one ``model.step`` call (one njit call).
+    one ``model.step`` call (one njit call); ``on_tick(model)``, if given, runs after it.
 
     Returns
     -------
@@ -185,6 +185,8 @@ def deep_knee_bend(model, *, duration_s=10.0, hip_load_n=-200.0, low_deg=10.0, h
         steps += n_sub
         if not np.all(np.isfinite(model.q)):
             break
+        if on_tick is not None:
+            on_tick(model)
         if i % record_every_ticks == 0:
             out = model.outputs()
             rec["t_s"].append(t)

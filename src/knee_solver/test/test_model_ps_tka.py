@@ -144,6 +144,29 @@ def test_contact_active_set_gives_exactly_the_full_evaluation(specimen):
     assert out["lateral"].normal_force_n > 10.0 and out["patellofemoral"].normal_force_n > 10.0
 
 
+def test_contact_outputs_on_the_active_set_equal_the_full_kernel_and_leave_the_run_unchanged(specimen):
+    """outputs() evaluates contact on the active set (reselecting the pairs that moved): every
+    per-pair statistic is bitwise what the kernel gives on every sample, at states along the
+    deep knee bend, and asking for outputs every tick leaves the run bitwise the same."""
+    cfg = rg.load_rig_config()
+    a = km.KneeModel(specimen, cfg)
+    b = km.KneeModel(specimen, cfg)
+    compared = []
+
+    def check(m):
+        R, p, v, w = m.body_states()
+        table = m._contact_stats(R, p, v, w).table
+        _, _, full = ct.contact_wrenches(m.contact, R, p, v, w)
+        np.testing.assert_array_equal(table, full.table)
+        compared.append(float(np.sum(full.normal_force_n)))
+
+    ra = kf.deep_knee_bend(a, duration_s=12.0, max_ticks=60, record_every_ticks=1, on_tick=check)
+    rb = kf.deep_knee_bend(b, duration_s=12.0, max_ticks=60, record_every_ticks=30)
+    np.testing.assert_array_equal(a.state_vector(), b.state_vector())
+    np.testing.assert_array_equal(ra["flexion_rad"][::30], rb["flexion_rad"])
+    assert len(compared) == 60 and min(compared) > 20.0
+
+
 @pytest.fixture(scope="module")
 def early_dkb_state(specimen):
     """A model 20 ticks into the deep knee bend (tibiofemoral and patellofemoral contact loaded)."""

@@ -351,6 +351,17 @@ def _contact_update(cargs, cact, cref, R, p, margin_m, floor_m):
     return n
 
 
+@njit(cache=True)
+def _contact_active_wrenches(cargs, cact, cref, R, p, v, w, margin_m, floor_m, force_n, moment_nm, stats):
+    """The contact kernel on the active set at a state, as an increment at that state evaluates it.
+
+    Reselects the pairs that moved too far (:func:`_contact_update`) and runs the kernel on the
+    active set: the same forces, moments and per-pair statistics as the kernel on every sample,
+    at the cost of the few hundred samples near contact instead of all of them."""
+    _contact_update(cargs, cact, cref, R, p, margin_m, floor_m)
+    ct.contact_kernel(*cact, R, p, v, w, force_n, moment_nm, stats)
+
+
 # ---------------------------------------------------------------- the step kernel
 
 class StepParams(NamedTuple):
@@ -2218,6 +2229,24 @@ class KneeModel:
         R, p, v, w = self.body_states()
         return lg.ligament_wrenches(self.ligaments, R, p, v, w, self.node_x, self.node_v)
 
+    def _contact_stats(self, R, p, v, w) -> ct.ContactStats:
+        """Per-pair contact results at the body states ``R, p, v, w`` (those of :meth:`body_states`).
+
+        The kernel runs on the active set, as the next increment would, rather than on every
+        sample (:func:`_contact_active_wrenches`); without an active-set margin, on every sample."""
+        cm = self.contact
+        prm = self._step_params()
+        margin = float(prm.contact_margin_m[0])
+        force = np.zeros((B.N_BODIES, 3))
+        moment = np.zeros((B.N_BODIES, 3))
+        stats = np.zeros((cm.n_pairs, ct.N_STATS))
+        if margin > 0.0:
+            _contact_active_wrenches(cm.kernel_args, self._cact, self._cref, R, p, v, w, margin,
+                                     float(prm.mass_scaling[6]), force, moment, stats)
+        else:
+            ct.contact_kernel(*cm.kernel_args, R, p, v, w, force, moment, stats)
+        return ct.ContactStats(cm.pair_names, cm.compartment_names, cm.pair_compartment, stats)
+
     def _kinetic_energy(self) -> float:
         Mm = np.zeros((7, 7))
         h = np.zeros(7)
@@ -2287,14 +2316,14 @@ class KneeModel:
             return out
         L = self.ligaments
         lr = lg.ligament_wrenches(L, R, p, v, w, self.node_x, self.node_v)
-        _, _, stats = ct.contact_wrenches(self.contact, R, p, v, w)
+        stats = self._contact_stats(R, p, v, w)
         strain_energy = fibre_strain_energy_j(lr.fibre_strain, L.fibre_stiffness_n_per_strain,
                                               L.fibre_transition_strain, L.fibre_slack_length_m)
-        energy = {"kinetic": self._kinetic_energy(), "gravity_potential": self._gravity_potential(),
-                  "ligament_strain": float(np.sum(strain_energy))}
+        kinetic, gravity = self._kinetic_energy(), self._gravity_potential()
+        energy = {"kinetic": kinetic, "gravity_potential": gravity, "ligament_strain": float(np.sum(strain_energy))}
         for k, name in enumerate(W_NAMES):
             energy[name] = float(self.work[k])
-        energy["balance_error"] = self._mechanical_energy()
+        energy["balance_error"] = kinetic + gravity - float(np.sum(self.work)) - self._energy0
         out["ligaments"] = {"fibre_names": self.fibre_names, "fibre_bundle": np.asarray(L.fibre_bundle).copy(),
                             "length_m": lr.fibre_length_m, "strain": lr.fibre_strain, "force_n": lr.fibre_force_n,
                             "bundle_names": self.bundle_names, "bundle_force_n": lr.bundle_force_n,
