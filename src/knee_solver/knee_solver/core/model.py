@@ -352,14 +352,18 @@ def _contact_update(cargs, cact, cref, R, p, margin_m, floor_m):
 
 
 @njit(cache=True)
-def _contact_active_wrenches(cargs, cact, cref, R, p, v, w, margin_m, floor_m, force_n, moment_nm, stats):
-    """The contact kernel on the active set at a state, as an increment at that state evaluates it.
+def _contact_wrenches_at(cargs, cact, cref, R, p, v, w, margin_m, floor_m, force_n, moment_nm, stats):
+    """The contact kernel at a state, as an increment evaluates it; adds to ``force_n``, ``moment_nm``.
 
-    Reselects the pairs that moved too far (:func:`_contact_update`) and runs the kernel on the
-    active set: the same forces, moments and per-pair statistics as the kernel on every sample,
-    at the cost of the few hundred samples near contact instead of all of them."""
-    _contact_update(cargs, cact, cref, R, p, margin_m, floor_m)
-    ct.contact_kernel(*cact, R, p, v, w, force_n, moment_nm, stats)
+    With an active-set margin (``margin_m`` > 0) it reselects the pairs that moved too far
+    (:func:`_contact_update`) and runs on the active set: the same forces, moments and per-pair
+    statistics as on every sample, at the cost of the few hundred samples near contact.
+    Without one, it runs on every sample."""
+    if margin_m > 0.0:
+        _contact_update(cargs, cact, cref, R, p, margin_m, floor_m)
+        ct.contact_kernel(*cact, R, p, v, w, force_n, moment_nm, stats)
+    else:
+        ct.contact_kernel(*cargs, R, p, v, w, force_n, moment_nm, stats)
 
 
 # ---------------------------------------------------------------- the step kernel
@@ -472,12 +476,8 @@ def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx
     _zero(ws.Fh)
     _zero(ws.Mh)
     _zero(ws.node_f)
-    margin = prm.contact_margin_m[0]
-    if margin > 0.0:
-        _contact_update(cargs, cact, cref, R, p, margin, prm.mass_scaling[6])
-        ct.contact_kernel(*cact, R, p, ws.v, ws.w, ws.Fc, ws.Mc, ws.stats)
-    else:
-        ct.contact_kernel(*cargs, R, p, ws.v, ws.w, ws.Fc, ws.Mc, ws.stats)
+    _contact_wrenches_at(cargs, cact, cref, R, p, ws.v, ws.w, prm.contact_margin_m[0], prm.mass_scaling[6],
+                         ws.Fc, ws.Mc, ws.stats)
     lg.ligament_kernel_frozen(*largs, R, p, ws.v, ws.w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
                               ws.bl, ws.bs, ws.bf, wc_pts, wc_body, wc_n, wc_arc, refresh)
     hold_m = 0.0
@@ -2232,19 +2232,13 @@ class KneeModel:
     def _contact_stats(self, R, p, v, w) -> ct.ContactStats:
         """Per-pair contact results at the body states ``R, p, v, w`` (those of :meth:`body_states`).
 
-        The kernel runs on the active set, as the next increment would, rather than on every
-        sample (:func:`_contact_active_wrenches`); without an active-set margin, on every sample."""
+        The kernel runs as the next increment would (:func:`_contact_wrenches_at`): on the
+        active set, when there is one, rather than on every sample."""
         cm = self.contact
         prm = self._step_params()
-        margin = float(prm.contact_margin_m[0])
-        force = np.zeros((B.N_BODIES, 3))
-        moment = np.zeros((B.N_BODIES, 3))
         stats = np.zeros((cm.n_pairs, ct.N_STATS))
-        if margin > 0.0:
-            _contact_active_wrenches(cm.kernel_args, self._cact, self._cref, R, p, v, w, margin,
-                                     float(prm.mass_scaling[6]), force, moment, stats)
-        else:
-            ct.contact_kernel(*cm.kernel_args, R, p, v, w, force, moment, stats)
+        _contact_wrenches_at(cm.kernel_args, self._cact, self._cref, R, p, v, w, float(prm.contact_margin_m[0]),
+                             float(prm.mass_scaling[6]), np.zeros((B.N_BODIES, 3)), np.zeros((B.N_BODIES, 3)), stats)
         return ct.ContactStats(cm.pair_names, cm.compartment_names, cm.pair_compartment, stats)
 
     def _kinetic_energy(self) -> float:
@@ -2270,8 +2264,12 @@ class KneeModel:
             v_grav -= self.rig.link_mass_kg[k] * g @ (pl[k] + Rl[k] @ self.rig.link_com_m[k])
         return float(v_grav)
 
-    def _mechanical_energy(self) -> float:
-        return self._kinetic_energy() + self._gravity_potential() - float(np.sum(self.work)) - self._energy0
+    def _mechanical_energy(self, kinetic_j: float | None = None, gravity_potential_j: float | None = None) -> float:
+        """Kinetic + gravity potential - all work - the value at the reference; the two energies
+        are computed unless given (at the current state)."""
+        kinetic_j = self._kinetic_energy() if kinetic_j is None else kinetic_j
+        gravity_potential_j = self._gravity_potential() if gravity_potential_j is None else gravity_potential_j
+        return kinetic_j + gravity_potential_j - float(np.sum(self.work)) - self._energy0
 
     def actuator_outputs(self) -> dict:
         """Per channel (``rig.CHANNELS``): position, velocity, load (the actuator's force or
@@ -2323,7 +2321,7 @@ class KneeModel:
         energy = {"kinetic": kinetic, "gravity_potential": gravity, "ligament_strain": float(np.sum(strain_energy))}
         for k, name in enumerate(W_NAMES):
             energy[name] = float(self.work[k])
-        energy["balance_error"] = kinetic + gravity - float(np.sum(self.work)) - self._energy0
+        energy["balance_error"] = self._mechanical_energy(kinetic, gravity)
         out["ligaments"] = {"fibre_names": self.fibre_names, "fibre_bundle": np.asarray(L.fibre_bundle).copy(),
                             "length_m": lr.fibre_length_m, "strain": lr.fibre_strain, "force_n": lr.fibre_force_n,
                             "bundle_names": self.bundle_names, "bundle_force_n": lr.bundle_force_n,
