@@ -71,8 +71,8 @@ def _time_moved(cargs, cref, R, p, margin_m, n):
 @njit(cache=True)
 def _time_ligaments(largs, R, p, v, w, nx, nv, ws, pts, body, npts, arc, refresh, n):
     for _ in range(n):
-        lg.ligament_kernel_frozen(*largs, R, p, v, w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
-                                  ws.bl, ws.bs, ws.bf, pts, body, npts, arc, refresh)
+        lg.ligament_kernel_frozen_into(*largs, R, p, v, w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
+                                       ws.bl, ws.bs, ws.bf, pts, body, npts, arc, refresh, ws.lig_tmp)
 
 
 @njit(cache=True)
@@ -94,7 +94,8 @@ def _best_s(call, n, repeats=3):
 def _part_times(m, n=200):
     """Seconds per call of each part at the model's current state (restored after)."""
     prm = m._step_params()
-    ws = km._workspace(m.contact.n_pairs, m.ligaments.n_fibres, m.ligaments.n_bundles, m.ligaments.n_nodes)
+    ws = km._workspace(m.contact.n_pairs, m.ligaments.n_fibres, m.ligaments.n_bundles, m.ligaments.n_nodes,
+                       m._largs[5].shape[0], m._cact[9].shape[0])
     wrap = [a.copy() for a in (m.wrap_points_body_m, m.wrap_point_body, m.wrap_n_points, m.wrap_arc_length_m)]
     cact = tuple(np.array(a, copy=True) for a in m._cact)
     cref = m._cref.copy()

@@ -393,6 +393,13 @@ def test_compartment_summary_combines_pairs(cache_dir):
     np.testing.assert_allclose(medial.cop_m, [0.0, 0.0, 0.0], atol=1e-12)
     assert summary["lateral"].area_m2 == pytest.approx(16e-6, rel=1e-9)
     assert stats.pair("c").area_m2 == summary["lateral"].area_m2
+    # a one-pair compartment is that pair's row
+    lateral = summary["lateral"]
+    np.testing.assert_array_equal(lateral.force_n, stats.force_n[2])
+    assert lateral.normal_force_n == stats.normal_force_n[2] > 0.0
+    assert lateral.peak_pressure_pa == stats.peak_pressure_pa[2]
+    assert lateral.n_samples_in_contact == stats.n_samples_in_contact[2] > 0
+    np.testing.assert_allclose(lateral.cop_m, stats.cop_m[2], rtol=0.0, atol=1e-15)
 
 
 def test_bad_input_names_the_field(sphere_plane, cache_dir):

@@ -262,6 +262,47 @@ def _reachable_blocks(x, r, n_nodes, n_blocks):
     return [b for b in range(n_blocks) if lo <= hi and b * block <= hi and (b + 1) * block > lo]
 
 
+def _workspace_like(m, fill=None):
+    """A fresh increment workspace; with ``fill``, every temporary (the ``*_tmp`` fields) holds garbage:
+    NaN in the float arrays, -7 in the integer ones, True in the boolean ones."""
+    ws = km._workspace(m.contact.n_pairs, m.ligaments.n_fibres, m.ligaments.n_bundles, m.ligaments.n_nodes,
+                       m._largs[5].shape[0], m._cact[9].shape[0])
+    if fill is not None:
+        for name in ws._fields:
+            if name.endswith("_tmp"):
+                value = getattr(ws, name)
+                for a in (value if isinstance(value, tuple) else (value,)):
+                    a[...] = {"f": np.nan, "i": -7, "b": True}[a.dtype.kind]
+    return ws
+
+
+def test_increment_temporaries_are_written_before_they_are_read(early_dkb_state):
+    """The increment keeps its temporaries in the workspace (no allocation inside the loop,
+    ``knee_solver.core.jit``): whatever they hold before a force evaluation and a selective mass
+    update, the forces, the rig dynamics and the added mass come out bitwise the same."""
+    m, _ = early_dkb_state
+    prm = m._step_params()
+
+    def evaluate(ws, refresh):
+        km._evaluate(m.rig, m.contact.kernel_args, m._cact, m._cref, m._largs, prm, m.q, m.qd, m.patella_com_m,
+                     m.patella_quat, m.patella_v, m.patella_w, m.act, m.node_x, m.node_v, m.wrap_points_body_m,
+                     m.wrap_point_body, m.wrap_n_points, m.wrap_arc_length_m, refresh, ws)
+        madd = np.zeros((13, 13))
+        km._selective_mass(m.rig, m.contact.kernel_args, m._cact, m._largs, prm, ws, m.patella_com_m, madd)
+        return madd
+
+    for refresh in (True, False):
+        evaluate(_workspace_like(m), refresh)       # active set and wrapped paths up to date at this state
+        clean, dirty = _workspace_like(m), _workspace_like(m, fill="garbage")
+        madd_clean, madd_dirty = evaluate(clean, refresh), evaluate(dirty, refresh)
+        assert np.all(np.isfinite(madd_clean)) and madd_clean[0, 0] > 0.0
+        np.testing.assert_array_equal(madd_dirty, madd_clean)
+        for name in clean._fields:
+            if not name.endswith("_tmp"):
+                np.testing.assert_array_equal(getattr(dirty, name), getattr(clean, name), err_msg=name)
+        assert np.abs(clean.Fc).max() > 10.0 and np.abs(clean.Fl).max() > 1.0 and clean.Mm[0, 0] > 0.0
+
+
 def test_contact_selection_leaves_out_only_samples_above_every_screen_they_can_reach(early_dkb_state):
     """The invariant behind the active set, checked against brute force at a loaded pose: a
     sample left out has trilinear phi above the margin plus the larger of the near-contact

@@ -56,6 +56,25 @@ def test_quat_integrate_constant_rate_is_exact():
     assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-14)
 
 
+def test_in_place_quaternion_updates_equal_the_allocating_ones_bitwise():
+    """``quat_integrate_inplace`` and ``quat_to_matrix_into`` (the increment's allocation-free forms) give
+    bitwise what the composed allocating functions give, on both branches of the small-angle series."""
+    rng = np.random.default_rng(11)
+    for dt in (1e-3, 1e-9):
+        for _ in range(50):
+            q = sp.quat_normalize(rng.normal(size=4))
+            w = rng.normal(size=3) * 5.0
+            expected = sp.quat_normalize(sp.quat_multiply(sp.rotvec_to_quat(w * dt), q))
+            got = q.copy()
+            sp.quat_integrate_inplace(got, w, dt)
+            np.testing.assert_array_equal(got, expected)
+            np.testing.assert_array_equal(sp.quat_integrate(q, w, dt), expected)
+            R = np.full((3, 3), np.nan)
+            sp.quat_to_matrix_into(q, R)
+            np.testing.assert_array_equal(R, sp.quat_to_matrix(q))
+    np.testing.assert_allclose(sp.quat_to_matrix(q) @ sp.quat_to_matrix(q).T, np.eye(3), atol=1e-14)
+
+
 def test_transform_inverse_and_composition():
     rng = np.random.default_rng(3)
     r = _random_rotvecs(rng, 2)

@@ -26,7 +26,7 @@ actuator (the demand is the wanted load, feedback trims friction and lag),
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
@@ -132,5 +132,6 @@ def pid_update(gains: PidGains, state: PidState, setpoint: float, measurement: f
         integral = integral + gains.ki * error * dt_s
         integral = min(max(integral, -gains.integral_limit), gains.integral_limit)
 
-    return command, replace(state, integral=integral, previous_measurement=measurement,
-                            filtered_derivative=derivative, previous_output=command)
+    # every field is new: construct rather than dataclasses.replace (5x slower, and this runs per channel per tick)
+    return command, PidState(integral=integral, previous_measurement=measurement,
+                             filtered_derivative=derivative, previous_output=command)

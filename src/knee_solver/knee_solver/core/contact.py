@@ -78,6 +78,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from knee_solver.core import bodies, sdf
+from knee_solver.core.jit import noalloc
 from knee_solver.core.specimen import SLAVE_REGION_KEYS, slave_face_mask
 
 __all__ = [
@@ -425,6 +426,19 @@ class ContactStats:
         }
 
     def _combine(self, rows: np.ndarray) -> CompartmentStats:
+        if rows.size == 1:
+            # one pair (the usual compartment): the same numbers without NumPy's reductions over one row
+            r = self.table[rows[0]]
+            normal = float(r[STAT_NORMAL_FORCE])
+            return CompartmentStats(
+                force_n=r[STAT_FORCE:STAT_FORCE + 3].copy(),
+                normal_force_n=normal,
+                area_m2=float(r[STAT_AREA]),
+                peak_pressure_pa=max(float(r[STAT_PEAK_PRESSURE]), 0.0),
+                max_penetration_m=max(float(r[STAT_MAX_PENETRATION]), 0.0),
+                cop_m=r[STAT_COP:STAT_COP + 3] * r[STAT_NORMAL_FORCE] / normal if normal > 0.0 else np.full(3, np.nan),
+                n_samples_in_contact=int(r[STAT_N_CONTACT]),
+            )
         t = self.table[rows]
         normal = float(np.sum(t[:, STAT_NORMAL_FORCE]))
         if normal > 0.0:
@@ -840,7 +854,7 @@ def build_contact_model(
 # kernel
 
 
-@njit(cache=True)
+@noalloc
 def _pressure(law, modulus, thickness, cap, depth):
     ratio = depth / thickness
     if law == 0:
@@ -850,7 +864,7 @@ def _pressure(law, modulus, thickness, cap, depth):
     return modulus * (-np.log(1.0 - cap) + (ratio - cap) / (1.0 - cap))
 
 
-@njit(cache=True)
+@noalloc
 def _trilinear_index(values, off, nx, ny, nz, u, v, w):
     """Trilinear value at grid-index coordinates, clamped to the grid box."""
     u = min(max(u, 0.0), nx - 1.0)
@@ -860,7 +874,7 @@ def _trilinear_index(values, off, nx, ny, nz, u, v, w):
                              min(int(w), nz - 2))
 
 
-@njit(cache=True)
+@noalloc
 def _trilinear_inside(values, off, ny, nz, u, v, w, i, j, k):
     """Trilinear value in cell (i, j, k) at index coordinates (u, v, w); no clamping."""
     tx = u - i
@@ -885,7 +899,7 @@ def _trilinear_inside(values, off, ny, nz, u, v, w, i, j, k):
     return c0 + tx * (c1 - c0)
 
 
-@njit(cache=True)
+@noalloc
 def contact_kernel(
     grid_values, grid_int, grid_real, pair_int, pair_real,
     cluster_real, cluster_patch_start, patch_real, patch_sample_start, sample_real, settings, screen_blocks,

@@ -42,6 +42,8 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
+from .jit import noalloc
+
 __all__ = [
     "cd_velocity_update",
     "cd_position_update",
@@ -56,7 +58,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True)
+@noalloc
 def cd_velocity_update(v, a, dt_old_s, dt_new_s):
     """``v += (dt_old + dt_new) / 2 * a`` in place (mid-step velocities).
 
@@ -71,7 +73,7 @@ def cd_velocity_update(v, a, dt_old_s, dt_new_s):
         v[i] += h * a[i]
 
 
-@njit(cache=True)
+@noalloc
 def cd_position_update(u, v, dt_new_s):
     """``u += dt_new * v`` in place.
 

@@ -45,12 +45,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
 from numba import njit
 
 from .bodies import BODY_INDEX, BODY_NAMES, N_BODIES
+from .jit import allocates, noalloc
 from .membrane import (LIGAMENT_DENSITY_KG_PER_M3, MembraneParams, accumulate_membrane_forces,
                        build_sheet, check_membrane_surface)
 from .wrapping import (MAX_SURFACES_PER_PATH, SURFACE_KINDS, WORK_NODES, check_path_surfaces,
@@ -84,7 +85,7 @@ def blankevoort_spring_force_n(strain, stiffness_n_per_strain, transition_strain
     return stiffness_n_per_strain * (strain - 0.5 * transition_strain)
 
 
-@njit(cache=True)
+@noalloc
 def blankevoort_force_n(strain, strain_rate_per_s, stiffness_n_per_strain, transition_strain,
                         damping_n_s_per_strain):
     """Total Blankevoort 1991 fibre force with OpenSim's damping rule (module docstring).
@@ -377,7 +378,7 @@ class LigamentResult:
 
 # ------------------------------------------------------------------ kernel
 
-@njit(cache=True)
+@noalloc
 def _point_velocity(v, w, p, b, x, out):
     rx, ry, rz = x[0] - p[b, 0], x[1] - p[b, 1], x[2] - p[b, 2]
     out[0] = v[b, 0] + w[b, 1] * rz - w[b, 2] * ry
@@ -385,7 +386,7 @@ def _point_velocity(v, w, p, b, x, out):
     out[2] = v[b, 2] + w[b, 0] * ry - w[b, 1] * rx
 
 
-@njit(cache=True)
+@noalloc
 def _apply(body_force, body_moment, p, b, x, f0, f1, f2):
     body_force[b, 0] += f0
     body_force[b, 1] += f1
@@ -436,6 +437,47 @@ def ligament_kernel(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start, b
                            np.zeros(n_f), True)
 
 
+class FrozenScratch(NamedTuple):
+    """Temporaries of :func:`ligament_kernel_frozen_into` (:func:`frozen_scratch` allocates them)."""
+
+    s_centre: np.ndarray          # (n_surfaces, 3) wrapping surfaces in the world
+    s_axis: np.ndarray            # (n_surfaces, 3)
+    s_axes: np.ndarray            # (n_surfaces, 3, 3)
+    w_kind: np.ndarray            # (MAX_SURFACES_PER_PATH,) int64: the surfaces of one fibre's path
+    w_centre: np.ndarray
+    w_axis: np.ndarray
+    w_axes: np.ndarray
+    w_radius: np.ndarray
+    w_radii: np.ndarray
+    w_body: np.ndarray            # int64
+    points: np.ndarray            # (2 + 2 MAX_SURFACES_PER_PATH, 3) the path's chain points
+    point_surface: np.ndarray     # int64
+    segment_is_arc: np.ndarray    # bool
+    arc_length: np.ndarray
+    active: np.ndarray            # bool
+    t_in: np.ndarray
+    t_out: np.ndarray
+    nodes: np.ndarray             # (WORK_NODES, 3)
+    P: np.ndarray                 # (3,) origin, insertion, and their velocities
+    Q: np.ndarray
+    va: np.ndarray
+    vb: np.ndarray
+    body_of: np.ndarray           # int64, the body of each chain point
+
+
+@njit(cache=True)
+def frozen_scratch(n_surfaces):
+    """The temporaries of :func:`ligament_kernel_frozen_into` for a model with ``n_surfaces`` wrapping surfaces."""
+    mw = MAX_SURFACES_PER_PATH
+    return FrozenScratch(np.empty((n_surfaces, 3)), np.empty((n_surfaces, 3)), np.empty((n_surfaces, 3, 3)),
+                         np.empty(mw, dtype=np.int64), np.empty((mw, 3)), np.empty((mw, 3)), np.empty((mw, 3, 3)),
+                         np.empty(mw), np.empty((mw, 3)), np.empty(mw, dtype=np.int64), np.empty((2 + 2 * mw, 3)),
+                         np.empty(2 + 2 * mw, dtype=np.int64), np.empty(1 + 2 * mw, dtype=np.bool_), np.empty(mw),
+                         np.empty(mw, dtype=np.bool_), np.empty((mw, 3)), np.empty((mw, 3)),
+                         np.empty((WORK_NODES, 3)), np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+                         np.empty(2 + 2 * mw, dtype=np.int64))
+
+
 @njit(cache=True)
 def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start,
                            bundle_wrap_count, wrap_surface_index, surface_kind, surface_body,
@@ -470,11 +512,46 @@ def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_s
     sliding (tested in ``test_ligament``/``test_model``). Unwrapped fibres
     are straight lines and never cached.
     """
+    ligament_kernel_frozen_into(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start,
+                                bundle_wrap_count, wrap_surface_index, surface_kind, surface_body,
+                                surface_centre_m, surface_axis, surface_radius_m, surface_radii_m,
+                                fibre_bundle, fibre_is_membrane, fibre_origin_body, fibre_origin_m,
+                                fibre_insertion_body, fibre_insertion_m, fibre_k, fibre_transition,
+                                fibre_damping, fibre_slack, point_body, point_body_m, point_node,
+                                triangle_points, triangle_dm_inv, triangle_area, triangle_mu,
+                                triangle_thickness, segment_points, segment_fibre, segment_slack,
+                                dashpot_points, dashpot_c, contact_point, contact_surface, contact_k,
+                                R, p, v, w, node_x, node_v,
+                                body_force, body_moment, node_force, fibre_length, fibre_strain,
+                                fibre_force, bundle_length, bundle_strain, bundle_force,
+                                wrap_points_body_m, wrap_point_body, wrap_n_points, wrap_arc_length_m,
+                                refresh,
+                                frozen_scratch(surface_kind.shape[0]))
+
+
+@noalloc
+def ligament_kernel_frozen_into(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start,
+                                bundle_wrap_count, wrap_surface_index, surface_kind, surface_body,
+                                surface_centre_m, surface_axis, surface_radius_m, surface_radii_m,
+                                fibre_bundle, fibre_is_membrane, fibre_origin_body, fibre_origin_m,
+                                fibre_insertion_body, fibre_insertion_m, fibre_k, fibre_transition,
+                                fibre_damping, fibre_slack, point_body, point_body_m, point_node,
+                                triangle_points, triangle_dm_inv, triangle_area, triangle_mu,
+                                triangle_thickness, segment_points, segment_fibre, segment_slack,
+                                dashpot_points, dashpot_c, contact_point, contact_surface, contact_k,
+                                R, p, v, w, node_x, node_v,
+                                body_force, body_moment, node_force, fibre_length, fibre_strain,
+                                fibre_force, bundle_length, bundle_strain, bundle_force,
+                                wrap_points_body_m, wrap_point_body, wrap_n_points, wrap_arc_length_m,
+                                refresh, scratch):
+    """:func:`ligament_kernel_frozen` with its temporaries in ``scratch`` (:func:`frozen_scratch`), no
+    allocation: the path refresh (:func:`wrapping.wrapped_path`, one increment in ``wrap_update_every``)
+    and the membrane sheets keep the NRT (:mod:`knee_solver.core.jit`)."""
     n_s = surface_kind.shape[0]
     # surfaces in the world
-    s_centre = np.empty((n_s, 3))
-    s_axis = np.empty((n_s, 3))
-    s_axes = np.empty((n_s, 3, 3))
+    s_centre = scratch.s_centre
+    s_axis = scratch.s_axis
+    s_axes = scratch.s_axes
     for s in range(n_s):
         b = surface_body[s]
         for i in range(3):
@@ -484,27 +561,26 @@ def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_s
                 s_centre[s, i] += R[b, i, j] * surface_centre_m[s, j]
                 s_axis[s, i] += R[b, i, j] * surface_axis[s, j]
                 s_axes[s, i, j] = R[b, i, j]
-    mw = MAX_SURFACES_PER_PATH
-    w_kind = np.empty(mw, dtype=np.int64)
-    w_centre = np.empty((mw, 3))
-    w_axis = np.empty((mw, 3))
-    w_axes = np.empty((mw, 3, 3))
-    w_radius = np.empty(mw)
-    w_radii = np.empty((mw, 3))
-    w_body = np.empty(mw, dtype=np.int64)
-    points = np.empty((2 + 2 * mw, 3))
-    point_surface = np.empty(2 + 2 * mw, dtype=np.int64)
-    segment_is_arc = np.empty(1 + 2 * mw, dtype=np.bool_)
-    arc_length = np.empty(mw)
-    active = np.empty(mw, dtype=np.bool_)
-    t_in = np.empty((mw, 3))
-    t_out = np.empty((mw, 3))
-    nodes = np.empty((WORK_NODES, 3))
-    P = np.empty(3)
-    Q = np.empty(3)
-    va = np.empty(3)
-    vb = np.empty(3)
-    body_of = np.empty(2 + 2 * mw, dtype=np.int64)
+    w_kind = scratch.w_kind
+    w_centre = scratch.w_centre
+    w_axis = scratch.w_axis
+    w_axes = scratch.w_axes
+    w_radius = scratch.w_radius
+    w_radii = scratch.w_radii
+    w_body = scratch.w_body
+    points = scratch.points
+    point_surface = scratch.point_surface
+    segment_is_arc = scratch.segment_is_arc
+    arc_length = scratch.arc_length
+    active = scratch.active
+    t_in = scratch.t_in
+    t_out = scratch.t_out
+    nodes = scratch.nodes
+    P = scratch.P
+    Q = scratch.Q
+    va = scratch.va
+    vb = scratch.vb
+    body_of = scratch.body_of
     n_f = fibre_bundle.shape[0]
     # ---- spring fibres, geometric wrapping
     for f in range(n_f):
@@ -611,72 +687,14 @@ def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_s
             _apply(body_force, body_moment, p, body_of[k], points[k], f0, f1, f2)
             _apply(body_force, body_moment, p, body_of[k + 1], points[k + 1], -f0, -f1, -f2)
     # ---- membrane sheets
-    n_p = point_body.shape[0]
-    if n_p > 0:
-        gp_x = np.empty((n_p, 3))
-        gp_v = np.empty((n_p, 3))
-        gp_f = np.zeros((n_p, 3))
-        for g in range(n_p):
-            nd = point_node[g]
-            if nd >= 0:
-                for i in range(3):
-                    gp_x[g, i] = node_x[nd, i]
-                    gp_v[g, i] = node_v[nd, i]
-            else:
-                b = point_body[g]
-                for i in range(3):
-                    gp_x[g, i] = p[b, i]
-                    for j in range(3):
-                        gp_x[g, i] += R[b, i, j] * point_body_m[g, j]
-                _point_velocity(v, w, p, b, gp_x[g], gp_v[g])
-        for f in range(n_f):
-            if fibre_is_membrane[f]:
-                fibre_length[f] = 0.0
-                fibre_force[f] = 0.0
-        counts = np.zeros(n_f)
-        for sg in range(segment_points.shape[0]):
-            a, b = segment_points[sg, 0], segment_points[sg, 1]
-            f = segment_fibre[sg]
-            d0 = gp_x[b, 0] - gp_x[a, 0]
-            d1 = gp_x[b, 1] - gp_x[a, 1]
-            d2 = gp_x[b, 2] - gp_x[a, 2]
-            ln = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-            fibre_length[f] += ln
-            counts[f] += 1.0
-            if ln < 1e-15:
-                continue
-            u0, u1, u2 = d0 / ln, d1 / ln, d2 / ln
-            l0 = segment_slack[sg]
-            rate = (u0 * (gp_v[b, 0] - gp_v[a, 0]) + u1 * (gp_v[b, 1] - gp_v[a, 1])
-                    + u2 * (gp_v[b, 2] - gp_v[a, 2])) / l0
-            tension = blankevoort_force_n((ln - l0) / l0, rate, fibre_k[f], fibre_transition[f],
-                                          fibre_damping[f])
-            fibre_force[f] += tension
-            gp_f[a, 0] += tension * u0
-            gp_f[a, 1] += tension * u1
-            gp_f[a, 2] += tension * u2
-            gp_f[b, 0] -= tension * u0
-            gp_f[b, 1] -= tension * u1
-            gp_f[b, 2] -= tension * u2
-        for f in range(n_f):
-            if fibre_is_membrane[f]:
-                fibre_strain[f] = (fibre_length[f] - fibre_slack[f]) / fibre_slack[f]
-                if counts[f] > 0.0:
-                    fibre_force[f] /= counts[f]
-        accumulate_membrane_forces(gp_x, gp_v, gp_f, triangle_points, triangle_dm_inv,
-                                   triangle_area, triangle_mu, triangle_thickness,
-                                   dashpot_points, dashpot_c, contact_point, contact_surface,
-                                   contact_k, surface_kind, s_centre, s_axis, s_axes,
-                                   surface_radius_m, surface_radii_m, surface_body, p,
-                                   body_force, body_moment)
-        for g in range(n_p):
-            nd = point_node[g]
-            if nd >= 0:
-                for i in range(3):
-                    node_force[nd, i] += gp_f[g, i]
-            else:
-                _apply(body_force, body_moment, p, point_body[g], gp_x[g],
-                       gp_f[g, 0], gp_f[g, 1], gp_f[g, 2])
+    if point_body.shape[0] > 0:
+        _membrane_sheet_forces(fibre_is_membrane, fibre_k, fibre_transition, fibre_damping, fibre_slack,
+                               point_body, point_body_m, point_node, triangle_points, triangle_dm_inv,
+                               triangle_area, triangle_mu, triangle_thickness, segment_points, segment_fibre,
+                               segment_slack, dashpot_points, dashpot_c, contact_point, contact_surface,
+                               contact_k, surface_kind, surface_body, surface_radius_m, surface_radii_m,
+                               s_centre, s_axis, s_axes, R, p, v, w, node_x, node_v,
+                               body_force, body_moment, node_force, fibre_length, fibre_strain, fibre_force)
     # ---- bundles
     for bd in range(bundle_fibre_start.shape[0]):
         s0 = bundle_fibre_start[bd]
@@ -691,6 +709,84 @@ def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_s
         bundle_length[bd] = total_l / n
         bundle_strain[bd] = total_e / n
         bundle_force[bd] = total_f
+
+
+@allocates
+def _membrane_sheet_forces(fibre_is_membrane, fibre_k, fibre_transition, fibre_damping, fibre_slack,
+                           point_body, point_body_m, point_node, triangle_points, triangle_dm_inv,
+                           triangle_area, triangle_mu, triangle_thickness, segment_points, segment_fibre,
+                           segment_slack, dashpot_points, dashpot_c, contact_point, contact_surface,
+                           contact_k, surface_kind, surface_body, surface_radius_m, surface_radii_m,
+                           s_centre, s_axis, s_axes, R, p, v, w, node_x, node_v,
+                           body_force, body_moment, node_force, fibre_length, fibre_strain, fibre_force):
+    """The membrane sheets' part of :func:`ligament_kernel_frozen` (``s_centre``, ``s_axis``, ``s_axes``:
+    the wrapping surfaces in the world). It allocates its point arrays."""
+    n_p = point_body.shape[0]
+    n_f = fibre_is_membrane.shape[0]
+    gp_x = np.empty((n_p, 3))
+    gp_v = np.empty((n_p, 3))
+    gp_f = np.zeros((n_p, 3))
+    for g in range(n_p):
+        nd = point_node[g]
+        if nd >= 0:
+            for i in range(3):
+                gp_x[g, i] = node_x[nd, i]
+                gp_v[g, i] = node_v[nd, i]
+        else:
+            b = point_body[g]
+            for i in range(3):
+                gp_x[g, i] = p[b, i]
+                for j in range(3):
+                    gp_x[g, i] += R[b, i, j] * point_body_m[g, j]
+            _point_velocity(v, w, p, b, gp_x[g], gp_v[g])
+    for f in range(n_f):
+        if fibre_is_membrane[f]:
+            fibre_length[f] = 0.0
+            fibre_force[f] = 0.0
+    counts = np.zeros(n_f)
+    for sg in range(segment_points.shape[0]):
+        a, b = segment_points[sg, 0], segment_points[sg, 1]
+        f = segment_fibre[sg]
+        d0 = gp_x[b, 0] - gp_x[a, 0]
+        d1 = gp_x[b, 1] - gp_x[a, 1]
+        d2 = gp_x[b, 2] - gp_x[a, 2]
+        ln = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        fibre_length[f] += ln
+        counts[f] += 1.0
+        if ln < 1e-15:
+            continue
+        u0, u1, u2 = d0 / ln, d1 / ln, d2 / ln
+        l0 = segment_slack[sg]
+        rate = (u0 * (gp_v[b, 0] - gp_v[a, 0]) + u1 * (gp_v[b, 1] - gp_v[a, 1])
+                + u2 * (gp_v[b, 2] - gp_v[a, 2])) / l0
+        tension = blankevoort_force_n((ln - l0) / l0, rate, fibre_k[f], fibre_transition[f],
+                                      fibre_damping[f])
+        fibre_force[f] += tension
+        gp_f[a, 0] += tension * u0
+        gp_f[a, 1] += tension * u1
+        gp_f[a, 2] += tension * u2
+        gp_f[b, 0] -= tension * u0
+        gp_f[b, 1] -= tension * u1
+        gp_f[b, 2] -= tension * u2
+    for f in range(n_f):
+        if fibre_is_membrane[f]:
+            fibre_strain[f] = (fibre_length[f] - fibre_slack[f]) / fibre_slack[f]
+            if counts[f] > 0.0:
+                fibre_force[f] /= counts[f]
+    accumulate_membrane_forces(gp_x, gp_v, gp_f, triangle_points, triangle_dm_inv,
+                               triangle_area, triangle_mu, triangle_thickness,
+                               dashpot_points, dashpot_c, contact_point, contact_surface,
+                               contact_k, surface_kind, s_centre, s_axis, s_axes,
+                               surface_radius_m, surface_radii_m, surface_body, p,
+                               body_force, body_moment)
+    for g in range(n_p):
+        nd = point_node[g]
+        if nd >= 0:
+            for i in range(3):
+                node_force[nd, i] += gp_f[g, i]
+        else:
+            _apply(body_force, body_moment, p, point_body[g], gp_x[g],
+                   gp_f[g, 0], gp_f[g, 1], gp_f[g, 2])
 
 
 @njit(cache=True)

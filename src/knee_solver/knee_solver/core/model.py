@@ -78,7 +78,9 @@ from . import ligament as lg
 from . import rig as rg
 from . import sdf
 from .membrane import MembraneParams
-from .spatial import matrix_to_quat, quat_integrate, quat_to_matrix
+from .jit import allocates, noalloc
+from .spatial import (matrix_to_quat, quat_integrate, quat_integrate_inplace, quat_to_matrix,
+                      quat_to_matrix_into)
 
 __all__ = ["ModelOptions", "KneeModel", "BodyLoad", "SettleResult", "Trajectory", "fibre_strain_energy_j",
            "W_NAMES"]
@@ -117,7 +119,7 @@ def fibre_strain_energy_j(strain, stiffness_n_per_strain, transition_strain, sla
 
 _SCREEN_BLOCK = sdf.SCREEN_BLOCK_CELLS
 
-@njit(cache=True)
+@noalloc
 def _pair_map(R, p, m, s, A, t):
     for i in range(3):
         for j in range(3):
@@ -129,7 +131,7 @@ def _pair_map(R, p, m, s, A, t):
         t[i] = R[m, 0, i] * d0 + R[m, 1, i] * d1 + R[m, 2, i] * d2
 
 
-@njit(cache=True)
+@noalloc
 def _pair_moved(pair_int, pair_real, cref, R, p, margin_m, k):
     """True when a slave point of pair ``k`` may have moved by more than the active-set margin allows.
 
@@ -151,18 +153,20 @@ def _pair_moved(pair_int, pair_real, cref, R, p, margin_m, k):
     """
     if not (cref[k, 0] == cref[k, 0]):
         return True
-    A = np.empty((3, 3))
-    t = np.empty(3)
-    _pair_map(R, p, pair_int[k, 0], pair_int[k, 1], A, t)
+    m = pair_int[k, 0]
+    s = pair_int[k, 1]
+    # A and t of _pair_map, entry by entry (the same sums in the same order)
+    d0 = p[s, 0] - p[m, 0]
+    d1 = p[s, 1] - p[m, 1]
+    d2 = p[s, 2] - p[m, 2]
     da = 0.0
-    for i in range(3):
-        for j in range(3):
-            da += (A[i, j] - cref[k, 3 * i + j]) ** 2
     dc2 = 0.0
     for i in range(3):
-        dci = t[i] - cref[k, 9 + i]
+        dci = (R[m, 0, i] * d0 + R[m, 1, i] * d1 + R[m, 2, i] * d2) - cref[k, 9 + i]
         for j in range(3):
-            dci += (A[i, j] - cref[k, 3 * i + j]) * pair_real[k, 3 + j]
+            dA = (R[m, 0, i] * R[s, 0, j] + R[m, 1, i] * R[s, 1, j] + R[m, 2, i] * R[s, 2, j]) - cref[k, 3 * i + j]
+            da += dA ** 2
+            dci += dA * pair_real[k, 3 + j]
         dc2 += dci * dci
     bound = math.sqrt(dc2) + math.sqrt(0.5 * da) * (1.0 + 1e-9) * pair_real[k, 6]
     return math.sqrt(3.0) * bound >= margin_m
@@ -192,7 +196,7 @@ def active_set_arrays(kernel_args):
     return cact
 
 
-@njit(cache=True)
+@noalloc
 def _contact_select(cargs, cact, cref, R, p, margin_m, floor_m, k):
     """Fill pair ``k``'s slots of the active-set arrays ``cact`` with its samples whose trilinear phi is at most
     ``margin_m`` plus the larger of ``floor_m`` and the kernel's screen near the sample.
@@ -227,8 +231,9 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, floor_m, k):
     a_patch_real = cact[7]
     a_pss = cact[8]
     a_sample_real = cact[9]
-    A = np.empty((3, 3))
-    t = np.empty(3)
+    # the pair's slave -> master map, written straight into its reference row
+    A = cref[k, :9].reshape((3, 3))
+    t = cref[k, 9:12]
     sq3 = math.sqrt(3.0)
     m = pair_int[k, 0]
     s = pair_int[k, 1]
@@ -241,10 +246,6 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, floor_m, k):
     a_cps[n_cl] = n_pa
     a_pss[n_pa] = n_sa
     _pair_map(R, p, m, s, A, t)
-    for i in range(3):
-        for j in range(3):
-            cref[k, 3 * i + j] = A[i, j]
-        cref[k, 9 + i] = t[i]
     off = grid_int[g, 0]
     nx = grid_int[g, 1]
     ny = grid_int[g, 2]
@@ -306,7 +307,7 @@ def _contact_select(cargs, cact, cref, R, p, margin_m, floor_m, k):
     return n_sa - n_sa0
 
 
-@njit(cache=True)
+@noalloc
 def _block_range(x, r, n_blocks):
     """First and last screen block (along one axis) holding a grid-index coordinate within ``r`` of ``x``."""
     if x + r < 0.0:
@@ -314,7 +315,7 @@ def _block_range(x, r, n_blocks):
     return int(max(x - r, 0.0)) // _SCREEN_BLOCK, min(int(x + r) // _SCREEN_BLOCK, n_blocks - 1)
 
 
-@njit(cache=True)
+@noalloc
 def _screen_near(screen_blocks, grid_int_row, u, v, w, r):
     """Largest kernel screen (m) over the screen blocks within ``r`` grid steps of index point (u, v, w).
 
@@ -336,7 +337,7 @@ def _screen_near(screen_blocks, grid_int_row, u, v, w, r):
     return best
 
 
-@njit(cache=True)
+@noalloc
 def _contact_update(cargs, cact, cref, R, p, margin_m, floor_m):
     """Reselect the active set of every pair that may have moved too far (:func:`_pair_moved`).
 
@@ -351,7 +352,7 @@ def _contact_update(cargs, cact, cref, R, p, margin_m, floor_m):
     return n
 
 
-@njit(cache=True)
+@noalloc
 def _contact_wrenches_at(cargs, cact, cref, R, p, v, w, margin_m, floor_m, force_n, moment_nm, stats):
     """The contact kernel at a state, as an increment evaluates it; adds to ``force_n``, ``moment_nm``.
 
@@ -386,6 +387,31 @@ class StepParams(NamedTuple):
     mass_scaling: np.ndarray      # (10,): selective on, contact area factor, area floor m^2, membrane segments,
     #                               safety, increments between updates, near-contact distance m, floor radius m,
     #                               isotropic share, patella load-stiffness factor
+
+
+class _MassScratch(NamedTuple):
+    """Temporaries of :func:`_selective_mass` (one set per kernel call)."""
+
+    Jt: np.ndarray                # (3, 13) point Jacobians of two bodies
+    Jr: np.ndarray
+    Jt2: np.ndarray
+    Jr2: np.ndarray
+    x: np.ndarray                 # (3,)
+    cols: np.ndarray              # (13,) int64, for _add_outer
+    A: np.ndarray                 # (3, 3) slave -> master map of a contact pair
+    t: np.ndarray                 # (3,)
+    c: np.ndarray                 # (3,)
+    K6: np.ndarray                # (6, 6)
+    J6: np.ndarray                # (6, 13)
+    KJ: np.ndarray                # (6, 13)
+    g6: np.ndarray                # (6,)
+    nw: np.ndarray                # (3,)
+    d: np.ndarray                 # (3,)
+    near_idx: np.ndarray          # (n_samples,) int64
+    xa: np.ndarray                # (3,)
+    xb: np.ndarray
+    u: np.ndarray
+    Je: np.ndarray                # (1, 13)
 
 
 class _Work(NamedTuple):
@@ -428,10 +454,15 @@ class _Work(NamedTuple):
     load: np.ndarray
     # patella group forces (about the COM): contact, ligament, external
     pat: np.ndarray               # (6, 3): Fc, Mc, Fl, Ml, Fe, Me
+    # temporaries of the rig's forward pass and dynamics
+    link_tmp: np.ndarray          # rg.LINKS_SCRATCH_SHAPE
+    dyn_tmp: np.ndarray           # rg.DYNAMICS_SCRATCH_SHAPE
+    lig_tmp: lg.FrozenScratch     # of the ligament kernel
+    mass_tmp: _MassScratch        # of the selective mass scaling
 
 
 @njit(cache=True)
-def _workspace(n_pairs, n_fibres, n_bundles, n_nodes):
+def _workspace(n_pairs, n_fibres, n_bundles, n_nodes, n_surfaces, n_samples):
     nb = B.N_BODIES
     return _Work(np.zeros((7, 3, 3)), np.zeros((7, 3)), np.zeros((7, 3)), np.zeros((7, 3)), np.zeros((7, 3)),
                  np.zeros((7, 3)), np.zeros((7, 3)), np.zeros((7, 3)),
@@ -441,34 +472,85 @@ def _workspace(n_pairs, n_fibres, n_bundles, n_nodes):
                  np.zeros(n_fibres), np.zeros(n_fibres), np.zeros(n_fibres),
                  np.zeros(n_bundles), np.zeros(n_bundles), np.zeros(n_bundles),
                  np.zeros((7, 7)), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7),
-                 np.zeros(7), np.zeros(7), np.zeros((6, 3)))
+                 np.zeros(7), np.zeros(7), np.zeros((6, 3)), np.zeros(rg.LINKS_SCRATCH_SHAPE),
+                 np.zeros(rg.DYNAMICS_SCRATCH_SHAPE), lg.frozen_scratch(n_surfaces),
+                 _MassScratch(np.empty((3, 13)), np.empty((3, 13)), np.empty((3, 13)), np.empty((3, 13)), np.empty(3),
+                              np.empty(13, dtype=np.int64), np.empty((3, 3)), np.empty(3), np.empty(3),
+                              np.empty((6, 6)), np.empty((6, 13)), np.empty((6, 13)), np.empty(6), np.empty(3),
+                              np.empty(3), np.empty(n_samples, dtype=np.int64), np.empty(3), np.empty(3), np.empty(3),
+                              np.empty((1, 13))))
 
 
-@njit(cache=True)
+@noalloc
 def _zero(a):
     a[...] = 0.0
 
 
-@njit(cache=True)
-def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx, nv, wc_pts, wc_body, wc_n, wc_arc,
-              refresh, ws):
-    """All forces at the current state (velocities as given); fills ``ws``. Returns the hold moment."""
-    rg.rig_links(rig, q, qd, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.Lalb, ws.Lab, ws.Lax, ws.Lorg)
-    rg.rig_body_states_from_links(rig, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.R, ws.p, ws.v, ws.w)
-    R = ws.R
-    p = ws.p
-    Rp = quat_to_matrix(pq)
-    R[PATELLA] = Rp
-    c = rig.patella_com_m
+@allocates
+def _hold_moment(prm, R, w, Mh):
+    """The flexion hold's moment (``StepParams.hold``) at body rotations ``R`` and angular velocities ``w``;
+    adds it to ``Mh`` (tibia +, femur -) and returns it, N m."""
+    a = prm.hold_axis_femur
+    e1 = R[FEMUR] @ a
+    Rft = R[FEMUR].T @ R[TIBIA]
+    # flexion about the hold axis: rotation of the tibia's x axis in the femur plane normal to a
+    xt = Rft[:, 0].copy()
+    ref = np.array([1.0, 0.0, 0.0])
+    ref = ref - np.dot(ref, a) * a
+    ref /= np.sqrt(np.dot(ref, ref))
+    xt = xt - np.dot(xt, a) * a
+    ang = np.arctan2(np.dot(np.cross(ref, xt), a), np.dot(ref, xt))
+    rate = np.dot(w[TIBIA] - w[FEMUR], e1)
+    hold_m = -prm.hold[2] * (ang - prm.hold[1]) - prm.hold[3] * rate
+    lim = prm.hold[4]
+    if hold_m > lim:
+        hold_m = lim
+    elif hold_m < -lim:
+        hold_m = -lim
     for i in range(3):
-        p[PATELLA, i] = pc[i] - (Rp[i, 0] * c[0] + Rp[i, 1] * c[1] + Rp[i, 2] * c[2])
+        Mh[TIBIA, i] += hold_m * e1[i]
+        Mh[FEMUR, i] -= hold_m * e1[i]
+    return hold_m
+
+
+@noalloc
+def _patella_state(com_body_m, pc, pq, pv, pw, R, p, v, w):
+    """The patella's row of the body states ``R, p, v, w`` from its COM position ``pc``, orientation
+    ``pq``, COM velocity ``pv`` and angular velocity ``pw`` (``com_body_m``: the COM in its frame)."""
+    Rp = R[PATELLA]
+    quat_to_matrix_into(pq, Rp)
+    for i in range(3):
+        p[PATELLA, i] = pc[i] - (Rp[i, 0] * com_body_m[0] + Rp[i, 1] * com_body_m[1] + Rp[i, 2] * com_body_m[2])
     r0 = p[PATELLA, 0] - pc[0]
     r1 = p[PATELLA, 1] - pc[1]
     r2 = p[PATELLA, 2] - pc[2]
-    ws.w[PATELLA] = pw
-    ws.v[PATELLA, 0] = pv[0] + pw[1] * r2 - pw[2] * r1
-    ws.v[PATELLA, 1] = pv[1] + pw[2] * r0 - pw[0] * r2
-    ws.v[PATELLA, 2] = pv[2] + pw[0] * r1 - pw[1] * r0
+    for i in range(3):
+        w[PATELLA, i] = pw[i]
+    v[PATELLA, 0] = pv[0] + pw[1] * r2 - pw[2] * r1
+    v[PATELLA, 1] = pv[1] + pw[2] * r0 - pw[0] * r2
+    v[PATELLA, 2] = pv[2] + pw[0] * r1 - pw[1] * r0
+
+
+@njit(cache=True)
+def _body_states(rig, q, qd, pc, pq, pv, pw, R, p, v, w):
+    """Every body's world state into ``R, p, v, w`` (see :meth:`KneeModel.body_states`), computed as an
+    increment computes it."""
+    rg.rig_body_states(rig, q, qd, R, p, v, w)
+    _patella_state(rig.patella_com_m, pc, pq, pv, pw, R, p, v, w)
+
+
+@noalloc
+def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx, nv, wc_pts, wc_body, wc_n, wc_arc,
+              refresh, ws):
+    """All forces at the current state (velocities as given); fills ``ws``. Returns the hold moment."""
+    rg.rig_links_into(rig, q, qd, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.Lalb, ws.Lab, ws.Lax, ws.Lorg, ws.link_tmp)
+    rg.rig_body_states_from_links(rig, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.R, ws.p, ws.v, ws.w)
+    R = ws.R
+    p = ws.p
+    _patella_state(rig.patella_com_m, pc, pq, pv, pw, R, p, ws.v, ws.w)
+    r0 = p[PATELLA, 0] - pc[0]
+    r1 = p[PATELLA, 1] - pc[1]
+    r2 = p[PATELLA, 2] - pc[2]
     _zero(ws.Fc)
     _zero(ws.Mc)
     _zero(ws.Fl)
@@ -478,30 +560,11 @@ def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx
     _zero(ws.node_f)
     _contact_wrenches_at(cargs, cact, cref, R, p, ws.v, ws.w, prm.contact_margin_m[0], prm.mass_scaling[6],
                          ws.Fc, ws.Mc, ws.stats)
-    lg.ligament_kernel_frozen(*largs, R, p, ws.v, ws.w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
-                              ws.bl, ws.bs, ws.bf, wc_pts, wc_body, wc_n, wc_arc, refresh)
+    lg.ligament_kernel_frozen_into(*largs, R, p, ws.v, ws.w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
+                                   ws.bl, ws.bs, ws.bf, wc_pts, wc_body, wc_n, wc_arc, refresh, ws.lig_tmp)
     hold_m = 0.0
     if prm.hold[0] > 0.5:
-        a = prm.hold_axis_femur
-        e1 = R[FEMUR] @ a
-        Rft = R[FEMUR].T @ R[TIBIA]
-        # flexion about the hold axis: rotation of the tibia's x axis in the femur plane normal to a
-        xt = Rft[:, 0].copy()
-        ref = np.array([1.0, 0.0, 0.0])
-        ref = ref - np.dot(ref, a) * a
-        ref /= np.sqrt(np.dot(ref, ref))
-        xt = xt - np.dot(xt, a) * a
-        ang = np.arctan2(np.dot(np.cross(ref, xt), a), np.dot(ref, xt))
-        rate = np.dot(ws.w[TIBIA] - ws.w[FEMUR], e1)
-        hold_m = -prm.hold[2] * (ang - prm.hold[1]) - prm.hold[3] * rate
-        lim = prm.hold[4]
-        if hold_m > lim:
-            hold_m = lim
-        elif hold_m < -lim:
-            hold_m = -lim
-        for i in range(3):
-            ws.Mh[TIBIA, i] += hold_m * e1[i]
-            ws.Mh[FEMUR, i] -= hold_m * e1[i]
+        hold_m = _hold_moment(prm, R, ws.w, ws.Mh)
     # generalized forces per group
     bl = rig.body_link
     anc = rig.ancestor
@@ -515,8 +578,8 @@ def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx
     rg.rig_project_wrench_from_links(bl, anc, jty, ws.Lax, ws.Lorg, prm.body_force_n, prm.body_moment_nm, p, ws.Qe)
     rg.rig_project_wrench_from_links(bl, anc, jty, ws.Lax, ws.Lorg, ws.Fh, ws.Mh, p, ws.Qh)
     rg.actuator_split_forces(rig, prm.mode, q, qd, act, ws.Qa, ws.Qloss, ws.load)
-    rg.rig_dynamics_from_links(rig, q, qd, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.Lalb, ws.Lab, ws.Lax, ws.Lorg,
-                               ws.Mm, ws.h)
+    rg.rig_dynamics_from_links_into(rig, q, qd, ws.LR, ws.Lp, ws.Lw, ws.Lv, ws.Lalb, ws.Lab, ws.Lax, ws.Lorg,
+                                    ws.Mm, ws.h, ws.dyn_tmp)
     # patella group wrenches about its COM
     pat = ws.pat
     for i in range(3):
@@ -532,7 +595,7 @@ def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx
     return hold_m
 
 
-@njit(cache=True)
+@noalloc
 def _group_power(ws, qd, pv, pw, nv, out):
     """Power (W) of each work group at the given rates; ``out`` (N_WORK,) overwritten (relax slot 0)."""
     pc_ = 0.0
@@ -566,7 +629,7 @@ def _group_power(ws, qd, pv, pw, nv, out):
     out[W_MASS] = 0.0
 
 
-@njit(cache=True)
+@noalloc
 def _solve_spd(A, b, n):
     """Solve the leading n x n block of an SPD system by Cholesky, in place (b becomes x)."""
     for j in range(n):
@@ -592,7 +655,7 @@ def _solve_spd(A, b, n):
         b[i] = s / A[i, i]
 
 
-@njit(cache=True)
+@noalloc
 def _rotate_inertia(R, Ib, out):
     """``out = R Ib R^T`` (3, 3)."""
     for i in range(3):
@@ -620,7 +683,7 @@ def _solve3(A, b, x):
     x[2] = x2
 
 
-@njit(cache=True)
+@noalloc
 def _point_jacobians(body_link, ancestor, jtype, Lax, Lorg, body, x, pc, Jt, Jr):
     """Linear (3, 13) and angular (3, 13) velocity Jacobians of a point x fixed to a body.
 
@@ -665,15 +728,14 @@ def _point_jacobians(body_link, ancestor, jtype, Lax, Lorg, body, x, pc, Jt, Jr)
                 Jt[i, j] = Lax[j, i]
 
 
-@njit(cache=True)
-def _add_outer(M, c, J, n_rows):
-    """``M += c J[:n_rows]^T J[:n_rows]`` for J (>= n_rows, 13).
+@noalloc
+def _add_outer(M, c, J, n_rows, cols):
+    """``M += c J[:n_rows]^T J[:n_rows]`` for J (>= n_rows, 13); ``cols`` (13,) int64 scratch.
 
     Only the columns of J with a nonzero entry are visited: a fibre's or contact's Jacobian
     touches the coordinates of two bodies' chains, often 6-9 of the 13, and this runs ~60 times
     per mass update.
     """
-    cols = np.empty(13, dtype=np.int64)
     n = 0
     for a in range(13):
         for i in range(n_rows):
@@ -691,7 +753,7 @@ def _add_outer(M, c, J, n_rows):
             M[a, b] += c * acc
 
 
-@njit(cache=True)
+@noalloc
 def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
     """Stiffness-proportional (selective) added mass ``madd`` (13, 13) at the current state.
 
@@ -731,11 +793,13 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
     for a in range(13):
         for b in range(13):
             madd[a, b] = 0.0
-    Jt = np.empty((3, 13))
-    Jr = np.empty((3, 13))
-    Jt2 = np.empty((3, 13))
-    Jr2 = np.empty((3, 13))
-    x = np.empty(3)
+    sc = ws.mass_tmp
+    Jt = sc.Jt
+    Jr = sc.Jr
+    Jt2 = sc.Jt2
+    Jr2 = sc.Jr2
+    x = sc.x
+    cols = sc.cols
     R = ws.R
     p = ws.p
     pair_int = cargs[3]
@@ -750,16 +814,16 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
     a_patch_sample_start = cact[8]
     a_sample_real = cact[9]
     a_pair_int = cact[3]
-    A = np.empty((3, 3))
-    t = np.empty(3)
-    c = np.empty(3)
-    K6 = np.empty((6, 6))
-    J6 = np.empty((6, 13))
-    KJ = np.empty((6, 13))
-    g6 = np.empty(6)
-    nw = np.empty(3)
-    d = np.empty(3)
-    near_idx = np.empty(cact[9].shape[0], dtype=np.int64)
+    A = sc.A
+    t = sc.t
+    c = sc.c
+    K6 = sc.K6
+    J6 = sc.J6
+    KJ = sc.KJ
+    g6 = sc.g6
+    nw = sc.nw
+    d = sc.d
+    near_idx = sc.near_idx
     bl = rig.body_link
     anc = rig.ancestor
     jty = rig.jtype
@@ -889,7 +953,7 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
                 for i in range(6):
                     acc += J6[i, a_] * KJ[i, b_]
                 madd[a_, b_] += acc
-        _add_outer(madd, c_fr * cfac, J6, 3)
+        _add_outer(madd, c_fr * cfac, J6, 3, cols)
     # ligament fibres along their chords
     fibre_is_membrane = largs[12]
     ob = largs[13]
@@ -898,10 +962,10 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
     im = largs[16]
     fk = largs[17]
     fl0 = largs[20]
-    xa = np.empty(3)
-    xb = np.empty(3)
-    u = np.empty(3)
-    Je = np.empty((1, 13))
+    xa = sc.xa
+    xb = sc.xb
+    u = sc.u
+    Je = sc.Je
     for f in range(ob.shape[0]):
         a_ = ob[f]
         b_ = ib[f]
@@ -924,16 +988,16 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
             kf = fk[f] * n_seg / fl0[f]
             for j in range(13):
                 Je[0, j] = u[0] * Jt[0, j] + u[1] * Jt[1, j] + u[2] * Jt[2, j]
-            _add_outer(madd, kf / wa2, Je, 1)
+            _add_outer(madd, kf / wa2, Je, 1, cols)
             for j in range(13):
                 Je[0, j] = u[0] * Jt2[0, j] + u[1] * Jt2[1, j] + u[2] * Jt2[2, j]
-            _add_outer(madd, kf / wa2, Je, 1)
+            _add_outer(madd, kf / wa2, Je, 1, cols)
         else:
             kf = fk[f] / fl0[f]
             for j in range(13):
                 Je[0, j] = (u[0] * (Jt2[0, j] - Jt[0, j]) + u[1] * (Jt2[1, j] - Jt[1, j])
                             + u[2] * (Jt2[2, j] - Jt[2, j]))
-            _add_outer(madd, kf / wa2, Je, 1)
+            _add_outer(madd, kf / wa2, Je, 1, cols)
     for i in range(3):
         madd[10 + i, 10 + i] += ms[9] * k_load / wa2
     # rig coordinates: stops, servos, damping and friction regularization
@@ -953,10 +1017,10 @@ def _selective_mass(rig, cargs, cact, largs, prm, ws, pc, madd):
         _point_jacobians(bl, anc, jty, ws.Lax, ws.Lorg, FEMUR, p[FEMUR], pc, Jt2, Jr2)
         for j in range(13):
             Je[0, j] = u[0] * (Jr[0, j] - Jr2[0, j]) + u[1] * (Jr[1, j] - Jr2[1, j]) + u[2] * (Jr[2, j] - Jr2[2, j])
-        _add_outer(madd, prm.hold[2] / wa2 + prm.hold[3] * cfac, Je, 1)
+        _add_outer(madd, prm.hold[2] / wa2 + prm.hold[3] * cfac, Je, 1, cols)
 
 
-@njit(cache=True)
+@noalloc
 def _mass13(ws, prm, Iw, m_pat, madd, M13):
     """Full (13, 13) mass matrix: rig + fixed added mass, patella, selective added mass."""
     for a in range(13):
@@ -972,7 +1036,7 @@ def _mass13(ws, prm, Iw, m_pat, madd, M13):
             M13[10 + i, 10 + j] += Iw[i, j]
 
 
-@njit(cache=True)
+@noalloc
 def _quad_form(M13, u):
     acc = 0.0
     for a in range(13):
@@ -981,24 +1045,15 @@ def _quad_form(M13, u):
     return 0.5 * acc
 
 
-@njit(cache=True)
-def _advance(rig, cargs, cact, cref, largs, prm, cmd, n_steps, q, qd, pc, pq, pv, pw, act, nx, nv,
-             wc_pts, wc_body, wc_n, wc_arc, madd, clock, work, record_every,
-             rec_t, rec_q, rec_pc, rec_pq, rec_load, residual):
-    """Advance ``n_steps`` explicit increments; optional kinetic damping; record every k steps.
-
-    All rigid degrees of freedom -- the free rig coordinates and the patella's
-    six -- are solved together, ``M13 a = f`` (Cholesky), because the
-    selective added mass ``madd`` (13, 13, in/out: the last one, for the
-    mass-change bookkeeping) couples them; membrane nodes have their own
-    lumped masses. ``cmd`` is (n_steps, 7) or (1, 7). ``clock`` (4,): time s,
-    dt_old s, last kinetic energy J, increment counter. ``work`` (N_WORK,)
-    accumulates J. ``residual`` (3,) out (or shape (0,) to skip): max force
-    imbalance N (rig prismatic coordinates, patella, membrane nodes), max
-    moment imbalance N m, kinetic energy J at the end. Returns the number of
-    records written.
-    """
-    ws = _workspace(cargs[3].shape[0], largs[11].shape[0], largs[0].shape[0], nx.shape[0])
+@noalloc
+def _increments(rig, cargs, cact, cref, largs, prm, cmd, n_steps, q, qd, pc, pq, pv, pw, act, nx, nv,
+                wc_pts, wc_body, wc_n, wc_arc, madd, clock, work, record_every,
+                rec_t, rec_q, rec_pc, rec_pq, rec_load, ws, idx, nf, Ib, M13, Mf, bf, f13, a13, u13,
+                madd_new, p_old, p_new, Iw, Iww):
+    """The increment loop of :func:`_advance`, on the scratch arrays it allocated (``idx[:nf]``: the
+    free coordinates of the 13). Compiled without the NRT (:mod:`knee_solver.core.jit`): nothing
+    in it allocates, so its many array arguments cost no reference counting. Returns the number
+    of records written."""
     dt = prm.dt_s[0]
     g = rig.gravity_m_per_s2
     m_phys = rig.patella_mass_kg[0]
@@ -1006,34 +1061,8 @@ def _advance(rig, cargs, cact, cref, largs, prm, cmd, n_steps, q, qd, pc, pq, pv
     node_mass = prm.node_mass_kg
     n_nodes = nx.shape[0]
     selective = prm.mass_scaling[0] > 0.5
-    idx = np.zeros(13, dtype=np.int64)
-    nf = 0
-    for j in range(7):
-        if prm.mode[j] != 3:
-            idx[nf] = j
-            nf += 1
-    for j in range(7, 13):
-        idx[nf] = j
-        nf += 1
-    M13 = np.zeros((13, 13))
-    Mf = np.zeros((13, 13))
-    bf = np.zeros(13)
-    f13 = np.zeros(13)
-    a13 = np.zeros(13)
-    u13 = np.zeros(13)
-    madd_new = np.zeros((13, 13))
-    Ib = rig.patella_inertia_kg_m2.copy()
-    for k in range(3):
-        Ib[k, k] += prm.added_mass[10 + k]
-    p_old = np.zeros(N_WORK)
-    p_new = np.zeros(N_WORK)
-    Iw = np.zeros((3, 3))
-    Iww = np.zeros(3)
     every = max(prm.wrap_every[0], 1)
     mass_every = max(int(prm.mass_scaling[5]), 1)
-    for a in range(13):
-        for b in range(13):
-            madd_new[a, b] = madd[a, b]
     n_rec = 0
     for s in range(n_steps):
         cs = cmd[min(s, cmd.shape[0] - 1)]
@@ -1140,18 +1169,78 @@ def _advance(rig, cargs, cact, cref, largs, prm, cmd, n_steps, q, qd, pc, pq, pv
             clock[2] = ke
         itg.cd_position_update(q, qd, dt)
         itg.cd_position_update(pc, pv, dt)
-        pq[:] = quat_integrate(pq, pw, dt)
+        quat_integrate_inplace(pq, pw, dt)
         for n in range(n_nodes):
             for i in range(3):
                 nx[n, i] += dt * nv[n, i]
         clock[0] += dt
         if record_every > 0 and (s + 1) % record_every == 0 and n_rec < rec_t.shape[0]:
             rec_t[n_rec] = clock[0]
-            rec_q[n_rec] = q
-            rec_pc[n_rec] = pc
-            rec_pq[n_rec] = pq
-            rec_load[n_rec] = ws.load
+            for j in range(7):
+                rec_q[n_rec, j] = q[j]
+                rec_load[n_rec, j] = ws.load[j]
+            for i in range(3):
+                rec_pc[n_rec, i] = pc[i]
+            for i in range(4):
+                rec_pq[n_rec, i] = pq[i]
             n_rec += 1
+    return n_rec
+
+
+@njit(cache=True)
+def _advance(rig, cargs, cact, cref, largs, prm, cmd, n_steps, q, qd, pc, pq, pv, pw, act, nx, nv,
+             wc_pts, wc_body, wc_n, wc_arc, madd, clock, work, record_every,
+             rec_t, rec_q, rec_pc, rec_pq, rec_load, residual):
+    """Advance ``n_steps`` explicit increments; optional kinetic damping; record every k steps.
+
+    All rigid degrees of freedom -- the free rig coordinates and the patella's
+    six -- are solved together, ``M13 a = f`` (Cholesky), because the
+    selective added mass ``madd`` (13, 13, in/out: the last one, for the
+    mass-change bookkeeping) couples them; membrane nodes have their own
+    lumped masses. ``cmd`` is (n_steps, 7) or (1, 7). ``clock`` (4,): time s,
+    dt_old s, last kinetic energy J, increment counter. ``work`` (N_WORK,)
+    accumulates J. ``residual`` (3,) out (or shape (0,) to skip): max force
+    imbalance N (rig prismatic coordinates, patella, membrane nodes), max
+    moment imbalance N m, kinetic energy J at the end. Returns the number of
+    records written.
+    """
+    ws = _workspace(cargs[3].shape[0], largs[11].shape[0], largs[0].shape[0], nx.shape[0], largs[5].shape[0],
+                    cact[9].shape[0])
+    g = rig.gravity_m_per_s2
+    m_phys = rig.patella_mass_kg[0]
+    m_tot = m_phys + prm.added_mass[7]
+    n_nodes = nx.shape[0]
+    node_mass = prm.node_mass_kg
+    idx = np.zeros(13, dtype=np.int64)
+    nf = 0
+    for j in range(7):
+        if prm.mode[j] != 3:
+            idx[nf] = j
+            nf += 1
+    for j in range(7, 13):
+        idx[nf] = j
+        nf += 1
+    M13 = np.zeros((13, 13))
+    Mf = np.zeros((13, 13))
+    bf = np.zeros(13)
+    f13 = np.zeros(13)
+    a13 = np.zeros(13)
+    u13 = np.zeros(13)
+    madd_new = np.zeros((13, 13))
+    Ib = rig.patella_inertia_kg_m2.copy()
+    for k in range(3):
+        Ib[k, k] += prm.added_mass[10 + k]
+    p_old = np.zeros(N_WORK)
+    p_new = np.zeros(N_WORK)
+    Iw = np.zeros((3, 3))
+    Iww = np.zeros(3)
+    for a in range(13):
+        for b in range(13):
+            madd_new[a, b] = madd[a, b]
+    n_rec = _increments(rig, cargs, cact, cref, largs, prm, cmd, n_steps, q, qd, pc, pq, pv, pw, act, nx, nv,
+                        wc_pts, wc_body, wc_n, wc_arc, madd, clock, work, record_every,
+                        rec_t, rec_q, rec_pc, rec_pq, rec_load, ws, idx, nf, Ib, M13, Mf, bf, f13, a13, u13,
+                        madd_new, p_old, p_new, Iw, Iww)
     if residual.shape[0] > 0:
         # residuals at the end state (static imbalance: velocities treated as zero)
         zero7 = np.zeros(7)
@@ -1187,7 +1276,7 @@ def _advance(rig, cargs, cact, cref, largs, prm, cmd, n_steps, q, qd, pc, pq, pv
     return n_rec
 
 
-@njit(cache=True)
+@noalloc
 def _kinetic_nodes(node_mass, nv):
     ke = 0.0
     for n in range(nv.shape[0]):
@@ -1258,7 +1347,8 @@ def _static_jacobian(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_
     (their tangent points are stationary points of the path length, so the first-order forces are
     those of the sliding path). ``h`` (n,) m or rad. State arrays are restored exactly."""
     n = r0.shape[0]
-    ws = _workspace(cargs[3].shape[0], largs[11].shape[0], largs[0].shape[0], nx.shape[0])
+    ws = _workspace(cargs[3].shape[0], largs[11].shape[0], largs[0].shape[0], nx.shape[0], largs[5].shape[0],
+                    cact[9].shape[0])
     _static_residual(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts, wc_body, wc_n, wc_arc,
                      True, ws, idx, nf, r0)
     r = np.zeros(n)
@@ -1284,7 +1374,8 @@ def _static_trial(rig, cargs, cact, cref, largs, prm, q, pc, pq, act, nx, wc_pts
                   idx, nf, dx, r):
     """Apply the step ``dx`` (n,) to the state (patella rotation as a world rotation vector) and
     return the residual there in ``r`` (wrapped paths refreshed)."""
-    ws = _workspace(cargs[3].shape[0], largs[11].shape[0], largs[0].shape[0], nx.shape[0])
+    ws = _workspace(cargs[3].shape[0], largs[11].shape[0], largs[0].shape[0], nx.shape[0], largs[5].shape[0],
+                    cact[9].shape[0])
     w = np.zeros(3)
     for k in range(nf):
         j = idx[k]
@@ -1797,17 +1888,13 @@ class KneeModel:
 
     def body_states(self, q=None):
         """World rotations (4,3,3), origins (4,3) m, velocities (4,3) m/s, angular velocities (4,3) rad/s."""
-        q = self.q if q is None else q
+        q = self.q if q is None else np.ascontiguousarray(q, dtype=np.float64)
         R = np.zeros((B.N_BODIES, 3, 3))
         p = np.zeros((B.N_BODIES, 3))
         v = np.zeros((B.N_BODIES, 3))
         w = np.zeros((B.N_BODIES, 3))
-        rg.rig_body_states(self.rig, np.ascontiguousarray(q, dtype=np.float64), self.qd, R, p, v, w)
-        Rp = quat_to_matrix(self.patella_quat)
-        R[PATELLA] = Rp
-        p[PATELLA] = self.patella_com_m - Rp @ self.rig.patella_com_m
-        w[PATELLA] = self.patella_w
-        v[PATELLA] = self.patella_v + np.cross(self.patella_w, p[PATELLA] - self.patella_com_m)
+        _body_states(self.rig, q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v, self.patella_w,
+                     R, p, v, w)
         return R, p, v, w
 
     # ---------------------------------------------------------- dynamic mode
@@ -1861,9 +1948,13 @@ class KneeModel:
 
     _NO_RESIDUAL = np.zeros(0)
 
+    # the record arrays of a call that records nothing (zero-length, so sharing them is safe)
+    _NO_RECORD = (np.zeros(0), np.zeros((0, 7)), np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 7)))
+
     def _run(self, n_steps, cmd, prm, record_every, residual=None):
         n_rec = n_steps // record_every if record_every > 0 else 0
-        rec = (np.zeros(n_rec), np.zeros((n_rec, 7)), np.zeros((n_rec, 3)), np.zeros((n_rec, 4)), np.zeros((n_rec, 7)))
+        rec = self._NO_RECORD if n_rec == 0 else (np.zeros(n_rec), np.zeros((n_rec, 7)), np.zeros((n_rec, 3)),
+                                                  np.zeros((n_rec, 4)), np.zeros((n_rec, 7)))
         res = self._NO_RESIDUAL if residual is None else residual
         _advance(self.rig, self.contact.kernel_args, self._cact, self._cref, self._largs, prm, cmd, n_steps, self.q, self.qd,
                  self.patella_com_m, self.patella_quat, self.patella_v, self.patella_w, self.act,

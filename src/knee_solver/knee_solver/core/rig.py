@@ -62,6 +62,7 @@ import numpy as np
 import yaml
 from numba import njit
 
+from .jit import noalloc
 from .spatial import axis_angle_matrix
 
 __all__ = [
@@ -636,6 +637,10 @@ def _cross(a, b):
     return out
 
 
+#: shape of the temporaries of :func:`rig_links_into`
+LINKS_SCRATCH_SHAPE = (5, 3, 3)
+
+
 @njit(cache=True)
 def rig_links(rig, q, qd, R, p, w, v, alpha_b, a_b, axis_w, origin_w):
     """Forward pass: link poses, velocities, bias accelerations (qdd = 0).
@@ -649,17 +654,23 @@ def rig_links(rig, q, qd, R, p, w, v, alpha_b, a_b, axis_w, origin_w):
         (m/s), bias angular/linear accelerations, joint axis and joint origin
         in the world.
     """
+    rig_links_into(rig, q, qd, R, p, w, v, alpha_b, a_b, axis_w, origin_w, np.empty(LINKS_SCRATCH_SHAPE))
+
+
+@noalloc
+def rig_links_into(rig, q, qd, R, p, w, v, alpha_b, a_b, axis_w, origin_w, scratch):
+    """:func:`rig_links` with its temporaries in ``scratch`` (``LINKS_SCRATCH_SHAPE``), no allocation."""
     n = q.shape[0]
-    Rj = np.empty((3, 3))
-    o = np.empty(3)
-    u = np.empty(3)
-    r = np.empty(3)
-    Rp = np.empty((3, 3))
-    pp = np.empty(3)
-    wp = np.empty(3)
-    vp = np.empty(3)
-    alp = np.empty(3)
-    ap = np.empty(3)
+    Rj = scratch[0]
+    Rp = scratch[1]
+    o = scratch[2, 0]
+    u = scratch[2, 1]
+    r = scratch[2, 2]
+    pp = scratch[3, 0]
+    wp = scratch[3, 1]
+    vp = scratch[3, 2]
+    alp = scratch[4, 0]
+    ap = scratch[4, 1]
     for k in range(n):
         par = rig.parent[k]
         for i in range(3):
@@ -739,6 +750,10 @@ def rig_links(rig, q, qd, R, p, w, v, alpha_b, a_b, axis_w, origin_w):
             a_b[k, 2] += 2.0 * wxu2 * qd[k]
 
 
+#: shape of the temporaries of :func:`rig_dynamics_from_links_into` (for n coordinates: (6, 3, n))
+DYNAMICS_SCRATCH_SHAPE = (6, 3, 7)
+
+
 @njit(cache=True)
 def rig_dynamics_from_links(rig, q, qd, R, p, w, v, alb, ab, ax, org, M, h):
     """:func:`rig_dynamics` from the link arrays of :func:`rig_links` (same state).
@@ -750,21 +765,30 @@ def rig_dynamics_from_links(rig, q, qd, R, p, w, v, alb, ab, ax, org, M, h):
     R, p, w, v, alb, ab, ax, org : link arrays filled by :func:`rig_links`
     M : (7, 7) float64, out; h : (7,) float64, out
     """
+    rig_dynamics_from_links_into(rig, q, qd, R, p, w, v, alb, ab, ax, org, M, h,
+                                 np.empty((6, 3, max(q.shape[0], 3))))
+
+
+@noalloc
+def rig_dynamics_from_links_into(rig, q, qd, R, p, w, v, alb, ab, ax, org, M, h, scratch):
+    """:func:`rig_dynamics_from_links` with its temporaries in ``scratch`` ((6, 3, max(n, 3)) for n
+    coordinates, ``DYNAMICS_SCRATCH_SHAPE`` for the KKS's 7), no allocation. Every temporary is
+    written before it is read."""
     n = q.shape[0]
     for a in range(n):
         h[a] = 0.0
         for b in range(n):
             M[a, b] = 0.0
     g = rig.gravity_m_per_s2
-    Jv = np.zeros((3, n))
-    Jw = np.zeros((3, n))
-    IJ = np.zeros((3, n))
-    Iw = np.empty((3, 3))
-    c = np.empty(3)
-    rc = np.empty(3)
-    f = np.empty(3)
-    tau = np.empty(3)
-    Iww = np.empty(3)
+    Jv = scratch[0]
+    Jw = scratch[1]
+    IJ = scratch[2]
+    Iw = scratch[3, :, :3]
+    c = scratch[4, 0]
+    rc = scratch[4, 1]
+    f = scratch[4, 2]
+    tau = scratch[5, 0]
+    Iww = scratch[5, 1]
     for k in range(n):
         m = rig.link_mass_kg[k]
         Rk = R[k]
@@ -853,7 +877,7 @@ def rig_dynamics(rig, q, qd, M, h):
     rig_dynamics_from_links(rig, q, qd, R, p, w, v, alb, ab, ax, org, M, h)
 
 
-@njit(cache=True)
+@noalloc
 def rig_body_states_from_links(rig, R, p, w, v, R_out, p_out, v_out, w_out):
     """:func:`rig_body_states` from the link arrays of :func:`rig_links`."""
     for b in range(rig.body_link.shape[0]):
@@ -905,7 +929,7 @@ def rig_body_states(rig, q, qd, R_out, p_out, v_out, w_out):
     rig_body_states_from_links(rig, R, p, w, v, R_out, p_out, v_out, w_out)
 
 
-@njit(cache=True)
+@noalloc
 def rig_project_wrench_from_links(body_link, ancestor, jtype, ax, org, F_body, M_body, p_body, Q):
     """:func:`rig_project_wrench` from the joint axes and origins of :func:`rig_links`.
 
@@ -991,7 +1015,7 @@ def rig_point_jacobian(rig, q, body, x_world, J):
                 J[:, j] = ax[j]
 
 
-@njit(cache=True)
+@noalloc
 def actuator_update(rig, cmd, act_state, dt_s):
     """Advance each channel's first-order command lag by ``dt_s`` (exact).
 
@@ -1011,7 +1035,7 @@ def actuator_update(rig, cmd, act_state, dt_s):
         act_state[j, 1] = wb * (cmd[j] - y)
 
 
-@njit(cache=True)
+@noalloc
 def actuator_split_forces(rig, mode, q, qd, act_state, Q_actuator, Q_losses, load_out):
     """Actuator outputs and joint losses (damping, friction, end stops) separately.
 

@@ -49,6 +49,8 @@ import trimesh
 from numba import njit
 from scipy import ndimage
 
+from .jit import noalloc
+
 __all__ = [
     "SDF_FORMAT_VERSION",
     "SignedDistanceGrid",
@@ -568,7 +570,7 @@ def interp_linear(values, offset, nx, ny, nz, ox, oy, oz, h, x, y, z):
     return c0 + tx * (c1 - c0)
 
 
-@njit(cache=True)
+@noalloc
 def _linear_grad(values, offset, nx, ny, nz, ox, oy, oz, h, x, y, z):
     """Trilinear value and its (cellwise) gradient; clamped to the grid box."""
     u = min(max((x - ox) / h, 0.0), nx - 1.0)
@@ -608,7 +610,7 @@ def _linear_grad(values, offset, nx, ny, nz, ox, oy, oz, h, x, y, z):
     return value, gx, gy, gz
 
 
-@njit(cache=True)
+@noalloc
 def _catmull_rom(t):
     t2 = t * t
     t3 = t2 * t
@@ -623,7 +625,7 @@ def _catmull_rom(t):
     return w0, w1, w2, w3, d0, d1, d2, d3
 
 
-@njit(cache=True)
+@noalloc
 def _cubic_block(values, base, sx, sy, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3,
                  wy0, wy1, wy2, wy3, dy0, dy1, dy2, dy3, wz0, wz1, wz2, wz3, dz0, dz1, dz2, dz3):
     """Unrolled 4x4x4 Catmull-Rom sum; ``base`` indexes node (i-1, j-1, k-1)."""
@@ -758,7 +760,7 @@ def _cubic_block(values, base, sx, sy, wx0, wx1, wx2, wx3, dx0, dx1, dx2, dx3,
     return value, gx, gy, gz
 
 
-@njit(cache=True)
+@noalloc
 def cubic_grad_index(values, offset, nx, ny, nz, u, v, w):
     """Catmull-Rom tricubic value and gradient at grid-index coordinates (u, v, w).
 

@@ -20,12 +20,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .jit import noalloc
+
 __all__ = [
     "skew",
     "axis_angle_matrix",
     "rotvec_to_matrix",
     "matrix_to_rotvec",
     "quat_to_matrix",
+    "quat_to_matrix_into",
     "matrix_to_quat",
     "quat_multiply",
     "quat_conjugate",
@@ -33,6 +36,7 @@ __all__ = [
     "rotvec_to_quat",
     "quat_to_rotvec",
     "quat_integrate",
+    "quat_integrate_inplace",
     "make_transform",
     "invert_transform",
     "compose_transforms",
@@ -174,8 +178,15 @@ def quat_to_matrix(q):
     -------
     (3, 3) float64
     """
-    w, x, y, z = q[0], q[1], q[2], q[3]
     R = np.empty((3, 3))
+    quat_to_matrix_into(q, R)
+    return R
+
+
+@noalloc
+def quat_to_matrix_into(q, R):
+    """:func:`quat_to_matrix` written into ``R`` (3, 3), no allocation."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
     R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
     R[0, 1] = 2.0 * (x * y - z * w)
     R[0, 2] = 2.0 * (x * z + y * w)
@@ -185,7 +196,6 @@ def quat_to_matrix(q):
     R[2, 0] = 2.0 * (x * z - y * w)
     R[2, 1] = 2.0 * (y * z + x * w)
     R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
-    return R
 
 
 @njit(cache=True)
@@ -326,8 +336,41 @@ def quat_integrate(q, w_world_rad_per_s, dt_s):
     -------
     (4,) float64, unit
     """
-    dq = rotvec_to_quat(w_world_rad_per_s * dt_s)
-    return quat_normalize(quat_multiply(dq, q))
+    out = q.copy()
+    quat_integrate_inplace(out, w_world_rad_per_s, dt_s)
+    return out
+
+
+@noalloc
+def quat_integrate_inplace(q, w_world_rad_per_s, dt_s):
+    """:func:`quat_integrate` overwriting ``q``, no allocation.
+
+    The same arithmetic in the same order as ``quat_normalize(quat_multiply(rotvec_to_quat(w dt), q))``,
+    so both give bitwise the same quaternion.
+    """
+    r0 = w_world_rad_per_s[0] * dt_s
+    r1 = w_world_rad_per_s[1] * dt_s
+    r2 = w_world_rad_per_s[2] * dt_s
+    theta = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    half = 0.5 * theta
+    if theta < _SMALL_ANGLE_RAD:
+        k = 0.5 - theta * theta / 48.0
+    else:
+        k = np.sin(half) / theta
+    a0 = np.cos(half)
+    a1 = k * r0
+    a2 = k * r1
+    a3 = k * r2
+    b0, b1, b2, b3 = q[0], q[1], q[2], q[3]
+    o0 = a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3
+    o1 = a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2
+    o2 = a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1
+    o3 = a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0
+    norm = np.sqrt(o0 * o0 + o1 * o1 + o2 * o2 + o3 * o3)
+    q[0] = o0 / norm
+    q[1] = o1 / norm
+    q[2] = o2 / norm
+    q[3] = o3 / norm
 
 
 @njit(cache=True)

@@ -49,6 +49,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .jit import allocates
+
 SPHERE = 0
 CYLINDER = 1
 ELLIPSOID = 2
@@ -585,7 +587,7 @@ def wrap_over_surface(kind, P, Q, centre, axis, axes, radius, radii, t_in, t_out
     return wrap_ellipsoid(P, Q, centre, axes, radii, t_in, t_out, nodes)
 
 
-@njit(cache=True)
+@allocates
 def wrapped_path(P, Q, n_surf, kind, centre, axis, axes, radius, radii,
                  points, point_surface, segment_is_arc, arc_length, active, t_in, t_out, nodes):
     """Shortest path from P to Q over an ordered set of surfaces.
