@@ -532,6 +532,46 @@ def _patella_state(com_body_m, pc, pq, pv, pw, R, p, v, w):
 
 
 @njit(cache=True)
+def _energies(rig, q, qd, pc, pq, pv, pw, added_diag, madd, node_mass, nv):
+    """Kinetic energy (J: rig, patella and membrane nodes, with the added mass ``diag(added_diag) + madd``)
+    and gravity potential (J: rig links and patella) at the given state."""
+    n = q.shape[0]
+    M = np.zeros((n, n))
+    h = np.zeros(n)
+    rg.rig_dynamics(rig, q, qd, M, h)
+    M13 = madd.copy()
+    for a in range(13):
+        M13[a, a] += added_diag[a]
+    for a in range(n):
+        for b in range(n):
+            M13[a, b] += M[a, b]
+    Rp = quat_to_matrix(pq)
+    Iw = np.empty((3, 3))
+    _rotate_inertia(Rp, rig.patella_inertia_kg_m2, Iw)
+    for i in range(3):
+        M13[7 + i, 7 + i] += rig.patella_mass_kg[0]
+        for j in range(3):
+            M13[10 + i, 10 + j] += Iw[i, j]
+    u = np.empty(13)
+    u[:n] = qd
+    u[7:10] = pv
+    u[10:] = pw
+    kinetic = _quad_form(M13, u) + _kinetic_nodes(node_mass, nv)
+    g = rig.gravity_m_per_s2
+    gravity = -rig.patella_mass_kg[0] * (g[0] * pc[0] + g[1] * pc[1] + g[2] * pc[2])
+    LR = np.empty((n, 3, 3))
+    Lp = np.empty((n, 3))
+    L3 = np.empty((6, n, 3))
+    rg.rig_links(rig, q, qd, LR, Lp, L3[0], L3[1], L3[2], L3[3], L3[4], L3[5])
+    for k in range(n):
+        c = rig.link_com_m[k]
+        for i in range(3):
+            x = Lp[k, i] + LR[k, i, 0] * c[0] + LR[k, i, 1] * c[1] + LR[k, i, 2] * c[2]
+            gravity -= rig.link_mass_kg[k] * g[i] * x
+    return kinetic, gravity
+
+
+@njit(cache=True)
 def _body_states(rig, q, qd, pc, pq, pv, pw, R, p, v, w):
     """Every body's world state into ``R, p, v, w`` (see :meth:`KneeModel.body_states`), computed as an
     increment computes it."""
@@ -2333,27 +2373,12 @@ class KneeModel:
         return ct.ContactStats(cm.pair_names, cm.compartment_names, cm.pair_compartment, stats)
 
     def _kinetic_energy(self) -> float:
-        Mm = np.zeros((7, 7))
-        h = np.zeros(7)
-        rg.rig_dynamics(self.rig, self.q, self.qd, Mm, h)
-        Rp = quat_to_matrix(self.patella_quat)
-        M13 = self.added_mass_matrix
-        M13[:7, :7] += Mm
-        M13[7:10, 7:10] += np.eye(3) * self.rig.patella_mass_kg[0]
-        Ib = self.rig.patella_inertia_kg_m2
-        M13[10:, 10:] += Rp @ Ib @ Rp.T
-        u = np.concatenate([self.qd, self.patella_v, self.patella_w])
-        return float(0.5 * u @ M13 @ u + 0.5 * np.sum(self.ligaments.node_mass_kg[:, None] * self.node_v ** 2))
+        return _energies(self.rig, self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
+                         self.patella_w, self._fixed_added, self._madd, self.ligaments.node_mass_kg, self.node_v)[0]
 
     def _gravity_potential(self) -> float:
-        g = self.rig.gravity_m_per_s2
-        v_grav = -self.rig.patella_mass_kg[0] * g @ self.patella_com_m
-        Rl = np.zeros((7, 3, 3))
-        pl, wl, vl, ab, aa, ax, org = (np.zeros((7, 3)) for _ in range(7))
-        rg.rig_links(self.rig, self.q, self.qd, Rl, pl, wl, vl, ab, aa, ax, org)
-        for k in range(7):
-            v_grav -= self.rig.link_mass_kg[k] * g @ (pl[k] + Rl[k] @ self.rig.link_com_m[k])
-        return float(v_grav)
+        return _energies(self.rig, self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
+                         self.patella_w, self._fixed_added, self._madd, self.ligaments.node_mass_kg, self.node_v)[1]
 
     def _mechanical_energy(self, kinetic_j: float | None = None, gravity_potential_j: float | None = None) -> float:
         """Kinetic + gravity potential - all work - the value at the reference; the two energies
@@ -2390,7 +2415,7 @@ class KneeModel:
         ``balance_error`` = kinetic + gravity potential - all work - its value at reset).
         """
         R, p, v, w = self.body_states()
-        T = np.stack([_pose(R[b], p[b]) for b in range(B.N_BODIES)])
+        T = _poses(R, p)
         out = {
             "time_s": float(self.clock[0]),
             "side": self.side,
@@ -2408,7 +2433,9 @@ class KneeModel:
         stats = self._contact_stats(R, p, v, w)
         strain_energy = fibre_strain_energy_j(lr.fibre_strain, L.fibre_stiffness_n_per_strain,
                                               L.fibre_transition_strain, L.fibre_slack_length_m)
-        kinetic, gravity = self._kinetic_energy(), self._gravity_potential()
+        kinetic, gravity = _energies(self.rig, self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
+                                     self.patella_w, self._fixed_added, self._madd, self.ligaments.node_mass_kg,
+                                     self.node_v)
         energy = {"kinetic": kinetic, "gravity_potential": gravity, "ligament_strain": float(np.sum(strain_energy))}
         for k, name in enumerate(W_NAMES):
             energy[name] = float(self.work[k])
@@ -2426,4 +2453,13 @@ def _pose(R, p):
     T = np.eye(4)
     T[:3, :3] = R
     T[:3, 3] = p
+    return T
+
+
+def _poses(R, p):
+    """(n, 4, 4) homogeneous poses of rotations ``R`` (n, 3, 3) and origins ``p`` (n, 3)."""
+    T = np.zeros((R.shape[0], 4, 4))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = p
+    T[:, 3, 3] = 1.0
     return T
