@@ -71,8 +71,8 @@ def _time_moved(cargs, cref, R, p, margin_m, n):
 @njit(cache=True)
 def _time_ligaments(largs, R, p, v, w, nx, nv, ws, pts, body, npts, arc, refresh, n):
     for _ in range(n):
-        lg.ligament_kernel_frozen_into(*largs, R, p, v, w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
-                                       ws.bl, ws.bs, ws.bf, pts, body, npts, arc, refresh, ws.lig_tmp)
+        lg.ligament_kernel_frozen(*largs, R, p, v, w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
+                                  ws.bl, ws.bs, ws.bf, pts, body, npts, arc, refresh, ws.lig_tmp)
 
 
 @njit(cache=True)

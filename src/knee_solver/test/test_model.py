@@ -90,7 +90,7 @@ def test_frozen_wrap_error_is_second_order_in_the_motion():
         out = [np.zeros((N_BODIES, 3)), np.zeros((N_BODIES, 3)), np.zeros((0, 3)), np.zeros(nf), np.zeros(nf),
                np.zeros(nf), np.zeros(nb), np.zeros(nb), np.zeros(nb)]
         lg.ligament_kernel_frozen(*model.kernel_args, R, z, z, z, np.zeros((0, 3)), np.zeros((0, 3)), *out,
-                                  *cache, refresh)
+                                  *cache, refresh, lg.frozen_scratch(model.kernel_args[5].shape[0]))
         return out[3][0]
 
     length(eye, True)

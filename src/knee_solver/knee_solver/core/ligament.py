@@ -434,11 +434,11 @@ def ligament_kernel(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start, b
                            fibre_length, fibre_strain, fibre_force, bundle_length, bundle_strain,
                            bundle_force, np.empty((n_f, n_chain, 3)),
                            np.empty((n_f, n_chain), dtype=np.int64), np.zeros(n_f, dtype=np.int64),
-                           np.zeros(n_f), True)
+                           np.zeros(n_f), True, frozen_scratch(surface_kind.shape[0]))
 
 
 class FrozenScratch(NamedTuple):
-    """Temporaries of :func:`ligament_kernel_frozen_into` (:func:`frozen_scratch` allocates them)."""
+    """Temporaries of :func:`ligament_kernel_frozen` (:func:`frozen_scratch` allocates them)."""
 
     s_centre: np.ndarray          # (n_surfaces, 3) wrapping surfaces in the world
     s_axis: np.ndarray            # (n_surfaces, 3)
@@ -467,7 +467,7 @@ class FrozenScratch(NamedTuple):
 
 @njit(cache=True)
 def frozen_scratch(n_surfaces):
-    """The temporaries of :func:`ligament_kernel_frozen_into` for a model with ``n_surfaces`` wrapping surfaces."""
+    """The temporaries of :func:`ligament_kernel_frozen` for a model with ``n_surfaces`` wrapping surfaces."""
     mw = MAX_SURFACES_PER_PATH
     return FrozenScratch(np.empty((n_surfaces, 3)), np.empty((n_surfaces, 3)), np.empty((n_surfaces, 3, 3)),
                          np.empty(mw, dtype=np.int64), np.empty((mw, 3)), np.empty((mw, 3)), np.empty((mw, 3, 3)),
@@ -478,7 +478,7 @@ def frozen_scratch(n_surfaces):
                          np.empty(2 + 2 * mw, dtype=np.int64))
 
 
-@njit(cache=True)
+@noalloc
 def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start,
                            bundle_wrap_count, wrap_surface_index, surface_kind, surface_body,
                            surface_centre_m, surface_axis, surface_radius_m, surface_radii_m,
@@ -492,7 +492,7 @@ def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_s
                            body_force, body_moment, node_force, fibre_length, fibre_strain,
                            fibre_force, bundle_length, bundle_strain, bundle_force,
                            wrap_points_body_m, wrap_point_body, wrap_n_points, wrap_arc_length_m,
-                           refresh):
+                           refresh, scratch):
     """:func:`ligament_kernel` with wrapped-path geometry frozen between refreshes.
 
     Extra arguments (the path cache, in/out): ``wrap_points_body_m``
@@ -500,7 +500,8 @@ def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_s
     P, t_in, t_out, ..., Q of each wrapped spring fibre in the frame of the
     body carrying each point; ``wrap_point_body`` (n_fibres, same) int64;
     ``wrap_n_points`` (n_fibres,) int64, 0 = not cached; ``wrap_arc_length_m``
-    (n_fibres,) float64, m, total surface-arc length; ``refresh`` bool.
+    (n_fibres,) float64, m, total surface-arc length; ``refresh`` bool; ``scratch`` the
+    temporaries (:func:`frozen_scratch`).
 
     With ``refresh`` (or for a fibre not yet cached) the shortest path is
     resolved and stored. Otherwise the stored tangent points, fixed to their
@@ -511,42 +512,11 @@ def ligament_kernel_frozen(bundle_fibre_start, bundle_fibre_count, bundle_wrap_s
     the tangent-point positions, the length error is second order in that
     sliding (tested in ``test_ligament``/``test_model``). Unwrapped fibres
     are straight lines and never cached.
+
+    Nothing here allocates (:mod:`knee_solver.core.jit`): the path refresh
+    (:func:`wrapping.wrapped_path`, one increment in ``wrap_update_every``) and the
+    membrane sheets keep the NRT.
     """
-    ligament_kernel_frozen_into(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start,
-                                bundle_wrap_count, wrap_surface_index, surface_kind, surface_body,
-                                surface_centre_m, surface_axis, surface_radius_m, surface_radii_m,
-                                fibre_bundle, fibre_is_membrane, fibre_origin_body, fibre_origin_m,
-                                fibre_insertion_body, fibre_insertion_m, fibre_k, fibre_transition,
-                                fibre_damping, fibre_slack, point_body, point_body_m, point_node,
-                                triangle_points, triangle_dm_inv, triangle_area, triangle_mu,
-                                triangle_thickness, segment_points, segment_fibre, segment_slack,
-                                dashpot_points, dashpot_c, contact_point, contact_surface, contact_k,
-                                R, p, v, w, node_x, node_v,
-                                body_force, body_moment, node_force, fibre_length, fibre_strain,
-                                fibre_force, bundle_length, bundle_strain, bundle_force,
-                                wrap_points_body_m, wrap_point_body, wrap_n_points, wrap_arc_length_m,
-                                refresh,
-                                frozen_scratch(surface_kind.shape[0]))
-
-
-@noalloc
-def ligament_kernel_frozen_into(bundle_fibre_start, bundle_fibre_count, bundle_wrap_start,
-                                bundle_wrap_count, wrap_surface_index, surface_kind, surface_body,
-                                surface_centre_m, surface_axis, surface_radius_m, surface_radii_m,
-                                fibre_bundle, fibre_is_membrane, fibre_origin_body, fibre_origin_m,
-                                fibre_insertion_body, fibre_insertion_m, fibre_k, fibre_transition,
-                                fibre_damping, fibre_slack, point_body, point_body_m, point_node,
-                                triangle_points, triangle_dm_inv, triangle_area, triangle_mu,
-                                triangle_thickness, segment_points, segment_fibre, segment_slack,
-                                dashpot_points, dashpot_c, contact_point, contact_surface, contact_k,
-                                R, p, v, w, node_x, node_v,
-                                body_force, body_moment, node_force, fibre_length, fibre_strain,
-                                fibre_force, bundle_length, bundle_strain, bundle_force,
-                                wrap_points_body_m, wrap_point_body, wrap_n_points, wrap_arc_length_m,
-                                refresh, scratch):
-    """:func:`ligament_kernel_frozen` with its temporaries in ``scratch`` (:func:`frozen_scratch`), no
-    allocation: the path refresh (:func:`wrapping.wrapped_path`, one increment in ``wrap_update_every``)
-    and the membrane sheets keep the NRT (:mod:`knee_solver.core.jit`)."""
     n_s = surface_kind.shape[0]
     # surfaces in the world
     s_centre = scratch.s_centre

@@ -600,8 +600,8 @@ def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx
     _zero(ws.node_f)
     _contact_wrenches_at(cargs, cact, cref, R, p, ws.v, ws.w, prm.contact_margin_m[0], prm.mass_scaling[6],
                          ws.Fc, ws.Mc, ws.stats)
-    lg.ligament_kernel_frozen_into(*largs, R, p, ws.v, ws.w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
-                                   ws.bl, ws.bs, ws.bf, wc_pts, wc_body, wc_n, wc_arc, refresh, ws.lig_tmp)
+    lg.ligament_kernel_frozen(*largs, R, p, ws.v, ws.w, nx, nv, ws.Fl, ws.Ml, ws.node_f, ws.fl, ws.fs, ws.ff,
+                              ws.bl, ws.bs, ws.bf, wc_pts, wc_body, wc_n, wc_arc, refresh, ws.lig_tmp)
     hold_m = 0.0
     if prm.hold[0] > 0.5:
         hold_m = _hold_moment(prm, R, ws.w, ws.Mh)
