@@ -18,7 +18,11 @@ called from a ``noalloc`` one (numba would otherwise inherit the caller's
 setting and refuse to compile it), at the cost of counting its arguments.
 
 Both cache their machine code across runs (``cache=True``), like every other
-kernel here.
+kernel here. numba keys a function's compiled versions by argument types only,
+not by these flags: a plain ``njit`` callee takes the setting of whichever caller
+compiles it first, so every function on the hot path carries one of the two
+decorators. As with any numba cache, changing the flags here does not invalidate
+the cached code of the modules that use them: clear their ``__pycache__/*.nb*``.
 """
 
 from __future__ import annotations
@@ -28,9 +32,13 @@ from numba import njit
 __all__ = ["allocates", "noalloc"]
 
 
-def noalloc(fn):
-    """``njit(cache=True)`` without the NRT: for functions that never allocate."""
-    return njit(cache=True, _nrt=False)(fn)
+def noalloc(fn=None, **options):
+    """``njit(cache=True)`` without the NRT: for functions that never allocate.
+
+    ``@noalloc`` or ``@noalloc(error_model="numpy", ...)`` (other ``njit`` options)."""
+    def decorate(f):
+        return njit(cache=True, _nrt=False, **options)(f)
+    return decorate if fn is None else decorate(fn)
 
 
 def allocates(fn):

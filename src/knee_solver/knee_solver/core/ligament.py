@@ -64,7 +64,7 @@ REPRESENTATIONS = ("spring", "fibre_reinforced")
 
 # ---------------------------------------------------------------- the law
 
-@njit(cache=True)
+@noalloc
 def blankevoort_spring_force_n(strain, stiffness_n_per_strain, transition_strain):
     """Elastic part of the Blankevoort 1991 fibre force.
 

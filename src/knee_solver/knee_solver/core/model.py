@@ -487,10 +487,9 @@ def _zero(a):
 
 
 @allocates
-def _hold_moment(prm, R, w, Mh):
-    """The flexion hold's moment (``StepParams.hold``) at body rotations ``R`` and angular velocities ``w``;
-    adds it to ``Mh`` (tibia +, femur -) and returns it, N m."""
-    a = prm.hold_axis_femur
+def _hold_moment(hold, a, R, w, Mh):
+    """The flexion hold's moment (``StepParams.hold`` and ``hold_axis_femur``: ``hold``, ``a``) at body
+    rotations ``R`` and angular velocities ``w``; adds it to ``Mh`` (tibia +, femur -) and returns it, N m."""
     e1 = R[FEMUR] @ a
     Rft = R[FEMUR].T @ R[TIBIA]
     # flexion about the hold axis: rotation of the tibia's x axis in the femur plane normal to a
@@ -501,8 +500,8 @@ def _hold_moment(prm, R, w, Mh):
     xt = xt - np.dot(xt, a) * a
     ang = np.arctan2(np.dot(np.cross(ref, xt), a), np.dot(ref, xt))
     rate = np.dot(w[TIBIA] - w[FEMUR], e1)
-    hold_m = -prm.hold[2] * (ang - prm.hold[1]) - prm.hold[3] * rate
-    lim = prm.hold[4]
+    hold_m = -hold[2] * (ang - hold[1]) - hold[3] * rate
+    lim = hold[4]
     if hold_m > lim:
         hold_m = lim
     elif hold_m < -lim:
@@ -604,7 +603,7 @@ def _evaluate(rig, cargs, cact, cref, largs, prm, q, qd, pc, pq, pv, pw, act, nx
                               ws.bl, ws.bs, ws.bf, wc_pts, wc_body, wc_n, wc_arc, refresh, ws.lig_tmp)
     hold_m = 0.0
     if prm.hold[0] > 0.5:
-        hold_m = _hold_moment(prm, R, ws.w, ws.Mh)
+        hold_m = _hold_moment(prm.hold, prm.hold_axis_femur, R, ws.w, ws.Mh)
     # generalized forces per group
     bl = rig.body_link
     anc = rig.ancestor
@@ -2372,19 +2371,18 @@ class KneeModel:
                              float(prm.mass_scaling[6]), np.zeros((B.N_BODIES, 3)), np.zeros((B.N_BODIES, 3)), stats)
         return ct.ContactStats(cm.pair_names, cm.compartment_names, cm.pair_compartment, stats)
 
-    def _kinetic_energy(self) -> float:
+    def _energies(self) -> tuple[float, float]:
+        """Kinetic energy (with the added mass) and gravity potential now, J."""
         return _energies(self.rig, self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
-                         self.patella_w, self._fixed_added, self._madd, self.ligaments.node_mass_kg, self.node_v)[0]
-
-    def _gravity_potential(self) -> float:
-        return _energies(self.rig, self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
-                         self.patella_w, self._fixed_added, self._madd, self.ligaments.node_mass_kg, self.node_v)[1]
+                         self.patella_w, self._fixed_added, self._madd, self.ligaments.node_mass_kg, self.node_v)
 
     def _mechanical_energy(self, kinetic_j: float | None = None, gravity_potential_j: float | None = None) -> float:
         """Kinetic + gravity potential - all work - the value at the reference; the two energies
         are computed unless given (at the current state)."""
-        kinetic_j = self._kinetic_energy() if kinetic_j is None else kinetic_j
-        gravity_potential_j = self._gravity_potential() if gravity_potential_j is None else gravity_potential_j
+        if kinetic_j is None or gravity_potential_j is None:
+            kinetic_now, gravity_now = self._energies()
+            kinetic_j = kinetic_now if kinetic_j is None else kinetic_j
+            gravity_potential_j = gravity_now if gravity_potential_j is None else gravity_potential_j
         return kinetic_j + gravity_potential_j - float(np.sum(self.work)) - self._energy0
 
     def actuator_outputs(self) -> dict:
@@ -2433,9 +2431,7 @@ class KneeModel:
         stats = self._contact_stats(R, p, v, w)
         strain_energy = fibre_strain_energy_j(lr.fibre_strain, L.fibre_stiffness_n_per_strain,
                                               L.fibre_transition_strain, L.fibre_slack_length_m)
-        kinetic, gravity = _energies(self.rig, self.q, self.qd, self.patella_com_m, self.patella_quat, self.patella_v,
-                                     self.patella_w, self._fixed_added, self._madd, self.ligaments.node_mass_kg,
-                                     self.node_v)
+        kinetic, gravity = self._energies()
         energy = {"kinetic": kinetic, "gravity_potential": gravity, "ligament_strain": float(np.sum(strain_energy))}
         for k, name in enumerate(W_NAMES):
             energy[name] = float(self.work[k])

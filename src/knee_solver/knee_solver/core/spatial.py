@@ -336,17 +336,19 @@ def quat_integrate(q, w_world_rad_per_s, dt_s):
     -------
     (4,) float64, unit
     """
-    out = q.copy()
+    out = np.empty(4)
+    for i in range(4):
+        out[i] = q[i]
     quat_integrate_inplace(out, w_world_rad_per_s, dt_s)
     return out
 
 
-@noalloc
+@noalloc(error_model="numpy")
 def quat_integrate_inplace(q, w_world_rad_per_s, dt_s):
     """:func:`quat_integrate` overwriting ``q``, no allocation.
 
     The same arithmetic in the same order as ``quat_normalize(quat_multiply(rotvec_to_quat(w dt), q))``,
-    so both give bitwise the same quaternion.
+    so both give bitwise the same quaternion (and NaN for a zero ``q``, as array division does).
     """
     r0 = w_world_rad_per_s[0] * dt_s
     r1 = w_world_rad_per_s[1] * dt_s
