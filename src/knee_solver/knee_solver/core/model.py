@@ -535,9 +535,13 @@ def _energies(rig, q, qd, pc, pq, pv, pw, added_diag, madd, node_mass, nv):
     """Kinetic energy (J: rig, patella and membrane nodes, with the added mass ``diag(added_diag) + madd``)
     and gravity potential (J: rig links and patella) at the given state."""
     n = q.shape[0]
+    LR = np.empty((n, 3, 3))
+    Lp = np.empty((n, 3))
+    L3 = np.empty((6, n, 3))
+    rg.rig_links(rig, q, qd, LR, Lp, L3[0], L3[1], L3[2], L3[3], L3[4], L3[5])
     M = np.zeros((n, n))
     h = np.zeros(n)
-    rg.rig_dynamics(rig, q, qd, M, h)
+    rg.rig_dynamics_from_links(rig, q, qd, LR, Lp, L3[0], L3[1], L3[2], L3[3], L3[4], L3[5], M, h)
     M13 = madd.copy()
     for a in range(13):
         M13[a, a] += added_diag[a]
@@ -558,10 +562,6 @@ def _energies(rig, q, qd, pc, pq, pv, pw, added_diag, madd, node_mass, nv):
     kinetic = _quad_form(M13, u) + _kinetic_nodes(node_mass, nv)
     g = rig.gravity_m_per_s2
     gravity = -rig.patella_mass_kg[0] * (g[0] * pc[0] + g[1] * pc[1] + g[2] * pc[2])
-    LR = np.empty((n, 3, 3))
-    Lp = np.empty((n, 3))
-    L3 = np.empty((6, n, 3))
-    rg.rig_links(rig, q, qd, LR, Lp, L3[0], L3[1], L3[2], L3[3], L3[4], L3[5])
     for k in range(n):
         c = rig.link_com_m[k]
         for i in range(3):
@@ -2446,10 +2446,8 @@ class KneeModel:
 
 
 def _pose(R, p):
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return T
+    """(4, 4) homogeneous pose of rotation ``R`` and origin ``p``."""
+    return _poses(R[None], p[None])[0]
 
 
 def _poses(R, p):
