@@ -11,9 +11,29 @@
   after server_is_ready() lost its response now and then and the client
   waited forever. 5 s covers the slow discovery; it only ever blocks while
   the reply reader is still unmatched.
+
+  Participant lease 5 s (Fast DDS default 20 s), announced every second: a
+  node that is killed leaves its readers matched until its lease runs out, and
+  a reliable writer waiting for every reader's acknowledgement (the setpoint
+  schedule) waits for the dead ones too. 5 s lets a restarted rig run again
+  within seconds while a live but busy process may miss four announcements.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <participant profile_name="kneesim_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseDuration>
+              <sec>5</sec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>1</sec>
+            </leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
     <publisher profile_name="service">
       <qos>
         <reliability>

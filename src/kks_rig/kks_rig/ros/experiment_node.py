@@ -11,6 +11,8 @@ Publishes
         controller replays it exactly.
 Subscribes (through its companion node ``experiment_monitor``)
     /kks/rig_state (knee_msgs/RigState), /knee/kinematics (knee_msgs/KneeKinematics).
+    The rig state's liveliness (``knee_solver.ros.liveliness``) tells it within a second
+    that the solver is gone: a goal then aborts naming the solver, and the bag is closed.
 Calls
     /kks/set_run_state (knee_msgs/SetRunState): resume at the start, hold at the end.
 Starts (when the goal asks to record)
@@ -39,6 +41,7 @@ import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -47,6 +50,7 @@ from knee_msgs.action import RunActivity
 from knee_msgs.msg import ActuatorSetpoint, ActuatorState, KneeKinematics, NamedValue, RigState, ActuatorSchedule
 from knee_msgs.srv import SetRunState
 from knee_solver.revision import git_revision
+from knee_solver.ros.liveliness import LEASE_S, LivelinessWatch, with_liveliness
 from knee_solver.ros.spin import lockstep_executor, spin_until_shutdown
 
 from ..core.activity import ActivityError, load_activity
@@ -129,7 +133,10 @@ class ExperimentNode(Node):
         # their own that main() spins on the C++ events executor in a thread of its own: on
         # the multi-threaded executor the action needs, they cost this node 40 % of a core.
         self.monitor_node = Node(f"{self.get_name()}_monitor")
-        self.monitor_node.create_subscription(RigState, "/kks/rig_state", self.rig_state_callback, LOCKSTEP_QOS)
+        self.solver_watch = LivelinessWatch("/kks/rig_state")
+        self.monitor_node.create_subscription(
+            RigState, "/kks/rig_state", self.rig_state_callback, with_liveliness(LOCKSTEP_QOS),
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self.solver_liveliness_callback))
         self.monitor_node.create_subscription(KneeKinematics, "/knee/kinematics", self.kinematics_callback,
                                               STATE_QOS)
         self.run_state_client = self.create_client(SetRunState, "/kks/set_run_state", callback_group=group)
@@ -165,6 +172,19 @@ class ExperimentNode(Node):
                     monitor.add_tracking(a.name, a.setpoint, a.position, UNITS.get(a.name, "rad"))
                 if a.name == "quadriceps":
                     monitor.add_quadriceps_load(a.load)
+
+    def solver_liveliness_callback(self, info) -> None:
+        """The solver's writer of /kks/rig_state came or went (DDS liveliness)."""
+        was_lost = self.solver_watch.lost
+        self.solver_watch.on_change(info)
+        if self.solver_watch.lost and not was_lost:
+            self.get_logger().error(f"the solver is gone: /kks/rig_state has had no live writer for {LEASE_S:.1f} s")
+        elif was_lost and not self.solver_watch.lost:
+            with self.lock:   # what the old solver said is no longer the rig's state
+                self.latest_rig = None
+                self.latest_kinematics = None
+            self.get_logger().info("the solver is back: /kks/rig_state has a live writer again")
+        self.run_over.set()
 
     def kinematics_callback(self, msg: KneeKinematics) -> None:
         with self.lock:
@@ -226,6 +246,8 @@ class ExperimentNode(Node):
             time.sleep(0.01)
         if self.latest_rig is None or self.latest_kinematics is None:
             return self._fail(goal_handle, "no /kks/rig_state or /knee/kinematics from the solver within 30 s")
+        if self.solver_watch.lost:
+            return self._fail(goal_handle, self._solver_gone_message(0.0))
         side = "left" if self.latest_kinematics.side == KneeKinematics.SIDE_LEFT else "right"
         profile = profile.for_side(side)
         # Re-reference the quadriceps feedforward travel to where the rig is now: the
@@ -290,6 +312,21 @@ class ExperimentNode(Node):
             while True:
                 rig = self.latest_rig
                 now_s = _stamp_s(rig.header.stamp)
+                if self.solver_watch.lost:
+                    result = self._result(False, self._solver_gone_message(now_s - t0), bag_path)
+                    self.get_logger().error(result.message)
+                    goal_handle.abort()
+                    return result
+                if recorder is not None and recorder.poll() is not None:
+                    self._set_run_state(SetRunState.Request.HOLD, "the recorder exited")
+                    result = self._result(False, f"the recorder exited (code {recorder.returncode}) at "
+                                                 f"t = {now_s - t0:.3f} s of the activity: the rig holds, and the "
+                                                 f"bag {bag_path} ends there (its log: {bag_path}.recorder.log)",
+                                          bag_path)
+                    recorder = None
+                    self.get_logger().error(result.message)
+                    goal_handle.abort()
+                    return result
                 if goal_handle.is_cancel_requested:
                     self._set_run_state(SetRunState.Request.HOLD, "activity canceled")
                     goal_handle.canceled()
@@ -322,6 +359,11 @@ class ExperimentNode(Node):
                 self.run_end_s = math.inf
             if recorder is not None:
                 self._stop_recorder(recorder)
+
+    def _solver_gone_message(self, t_s: float) -> str:
+        return (f"the solver is gone: /kks/rig_state has had no live writer for {LEASE_S:.1f} s (its liveliness "
+                f"lease) at t = {t_s:.3f} s of the activity; the run is over and the bag ends there. "
+                f"Restart the solver node to run again")
 
     def _measured_flexion_rad(self, rig: RigState) -> float | None:
         """Knee flexion from the hip and ankle flexion encoders (what the rig measures), rad; None without them."""

@@ -47,6 +47,7 @@ from ..core.lockstep import Command, LockstepBook
 from ..core.model import KneeModel, ModelOptions
 from ..core.specimen import SpecimenError, bundled_specimen_path, load_specimen
 from . import convert
+from .liveliness import with_liveliness
 from .spin import spin_lockstep_nodes
 
 LOCKSTEP_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
@@ -168,7 +169,8 @@ class SolverNode(Node):
             raise ValueError(f"parameter required_channels: unknown channel(s) {unknown}; known: {list(rg.CHANNELS)}")
 
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS)
-        self.rig_pub = self.create_publisher(RigState, "/kks/rig_state", LOCKSTEP_QOS)
+        # the rig's heartbeat: readers that request the lease learn within it that the solver is gone
+        self.rig_pub = self.create_publisher(RigState, "/kks/rig_state", with_liveliness(LOCKSTEP_QOS))
         self.bodies_pub = self.create_publisher(BodyStates, "/knee/body_states", STATE_QOS)
         self.kinematics_pub = self.create_publisher(KneeKinematics, "/knee/kinematics", STATE_QOS)
         self.ligaments_pub = self.create_publisher(LigamentState, "/knee/ligaments", STATE_QOS)
@@ -443,7 +445,8 @@ class SolverNode(Node):
         else:
             response.success, response.message = False, f"unknown request {r}"
         response.run_state = self.run_state
-        self.get_logger().info(f"set_run_state({r}): {response.message}")
+        why = f" ({request.reason})" if request.reason else ""
+        self.get_logger().info(f"set_run_state({r}{why}): {response.message}")
         return response
 
     def load_specimen_callback(self, request, response):
