@@ -106,3 +106,25 @@ def test_corridors_command_names_a_state_without_points(tmp_path, capsys):
     assert cli.corridors_main(["--corridors", str(path)]) == 2
     err = capsys.readouterr().err
     assert "no comparable corridor point for state 'intact'" in err and "Traceback" not in err
+
+
+def test_bundled_natural_knee_lies_within_one_sd_of_every_drawer_corridor_at_0_30_60_90_deg():
+    """Issue 20's goal for the re-derived natural knee, checked against the bundled CSV.
+
+    The natural knee was calibrated to these corridor means (config/natural_corridors.yaml),
+    so this checks the bundled file is that calibration's result, not an independent validation.
+    """
+    from knee_solver.core.protocols import parse_protocol
+
+    from calibration.core.cost import evaluate_curves
+    from calibration.core.study import resolve_specimen
+
+    rows = lit.read_corridors(lit.BUNDLED_CORRIDORS)
+    points, _ = lit.corridor_points(rows, knee_state="intact")
+    points = [p for p in points if p.row.flexion_deg in (0, 30, 60, 90)]
+    assert len(points) == 4
+    protocol = parse_protocol(lit.corridor_protocol(points), source="corridors")
+    curves = evaluate_curves(resolve_specimen("natural"), protocol, {}, representation=None)
+    verdicts = lit.judge(points, curves)
+    assert all(v.converged for v in verdicts)
+    assert all(v.within_one_sd for v in verdicts), lit.verdict_table(verdicts)

@@ -246,6 +246,15 @@ CASES = [
     ("attachment in millimetres", lambda d, r: _lig(d, "PFL")["origin"].__setitem__(
         "point_m", [1e3 * x for x in _lig(d, "PFL")["origin"]["point_m"]]),
      "specimen.yaml", "ligaments[PFL].origin", "outside the femur bone mesh's bounding box"),
+    ("recruitment lengths in millimetres", lambda d, r: _lig(d, "PFL").__setitem__("recruitment_lengths_m", [45.0]),
+     "specimen.yaml", "ligaments[PFL].recruitment_lengths_m", "a knee ligament's length (millimetres?)"),
+    ("recruitment lengths not one per fibre", lambda d, r: _lig(d, "PFL").__setitem__(
+        "recruitment_lengths_m", [0.045, 0.046]),
+     "specimen.yaml", "ligaments[PFL].recruitment_lengths_m", "must have shape (1,)"),
+    ("recruitment lengths with a slack length", lambda d, r: (
+        _lig(d, "PFL").__setitem__("slack_length", 0.04), _lig(d, "PFL").pop("reference_strain"),
+        _lig(d, "PFL").__setitem__("recruitment_lengths_m", [0.045])),
+     "specimen.yaml", "ligaments[PFL].recruitment_lengths_m", "needs reference_strain"),
     ("articular mesh off the component", lambda d, r: d["components"]["femoral_component"].__setitem__(
         "articular_mesh", _open_mesh(r, "elsewhere.stl")),
      "specimen.yaml", "components.femoral_component.articular_mesh",

@@ -40,6 +40,17 @@ from .geometry.stl import stl_bytes
 from .specimen import FORMAT, SI_UNITS, fibre_offsets
 
 SPECIMEN_NAMES = ("ps_tka", "cr_tka", "natural", "ps_tka_anatomic")
+
+#: Natural cruciate fibres: the longest length of each along the unloaded passive path 0-90 deg
+#: (50 N compression, the other five degrees of freedom free), mm, in the fibre order of the
+#: specimen file; the fixed point of ``python -m knee_solver.core.recruitment natural amACL
+#: plACL alPCL pmPCL`` for the bundled file (a test re-derives it).
+NATURAL_CRUCIATE_RECRUITMENT_MM: dict[str, tuple[float, ...]] = {
+    "amACL": (38.947, 31.126, 31.150, 25.849),
+    "plACL": (28.375, 30.918, 27.999, 22.139),
+    "alPCL": (39.851, 46.982, 50.404, 56.476),
+    "pmPCL": (43.249, 47.755, 55.163, 59.874),
+}
 SNAP_OFFSET_M = 0.0003
 _DECIMALS = 7           # 0.1 um, 1e-7 of SI units: YAML numbers are rounded to this
 
@@ -463,26 +474,38 @@ def _natural_specimen(dims: KneeDimensions) -> tuple[dict, _Build]:
     # bundle's attachment area (A1 means; areas 8 x 6 mm femoral, 10 x 7 mm tibial).
     # PCL tibial attachments 8 mm more posterior than A1, on the posterior facet of
     # this plateau block (A1's lie inside it).
+    # Each cruciate fibre has its bundle's reference strain where it is longest on the unloaded
+    # passive path 0-90 deg (NATURAL_CRUCIATE_RECRUITMENT_MM, core/recruitment.py), not at full
+    # extension: with one reference pose the quadrant fibres were 20-36 % beyond slack at 90 deg
+    # unloaded and locked the drawer. Strains and the amACL stiffness: the lab's calibration
+    # against the cadaver drawer corridors and hand steps after it that kept the gait stable
+    # (docs/validation/natural_rederivation.md; A1: amACL 4920 / -0.11, plACL -0.03, alPCL
+    # -0.02, pmPCL -0.09, at extension).
     cruciates = [
-        ("amACL", "ACL", (0.0000, 0.0022, 0.0040), (0.0157, -0.0211, -0.0028), 4920.0, -0.11),
-        ("plACL", "ACL", (-0.0023, -0.0023, 0.0066), (0.0122, -0.0214, 0.0026), 4920.0, -0.03),
-        ("alPCL", "PCL", (0.0045, -0.0032, -0.0076), (-0.0203, -0.0292, 0.0015), 4500.0, -0.02),
-        ("pmPCL", "PCL", (0.0040, -0.0071, -0.0096), (-0.0230, -0.0319, -0.0046), 1500.0, -0.09),
+        ("amACL", "ACL", (0.0000, 0.0022, 0.0040), (0.0157, -0.0211, -0.0028), 9810.0, -0.028),
+        ("plACL", "ACL", (-0.0023, -0.0023, 0.0066), (0.0122, -0.0214, 0.0026), 4920.0, -0.08),
+        ("alPCL", "PCL", (0.0045, -0.0032, -0.0076), (-0.0203, -0.0292, 0.0015), 4500.0, -0.04),
+        ("pmPCL", "PCL", (0.0040, -0.0071, -0.0096), (-0.0230, -0.0319, -0.0046), 1500.0, -0.04),
     ]
     for lname, bundle, fem, tib, k, eps in cruciates:
         f = _opensim(*fem)
         t = _opensim(*tib)
-        ligs.append(_ligament(build, lname, bundle, "femur", f, "tibia", t, k=k, eps_r=eps,
-                              fibres=4, origin_points=_quadrants(f, ex, ez, 0.008, 0.006),
-                              insertion_points=_quadrants(t, ex, ey, 0.010, 0.007)))
+        entry = _ligament(build, lname, bundle, "femur", f, "tibia", t, k=k, eps_r=eps,
+                          fibres=4, origin_points=_quadrants(f, ex, ez, 0.008, 0.006),
+                          insertion_points=_quadrants(t, ex, ey, 0.010, 0.007))
+        if lname in NATURAL_CRUCIATE_RECRUITMENT_MM:
+            entry["recruitment_lengths_m"] = [_r(v * 1e-3) for v in NATURAL_CRUCIATE_RECRUITMENT_MM[lname]]
+        ligs.append(entry)
     mcl_f = _opensim(0.0021, 0.0122, -0.0401)
     mcl_t = _opensim(0.0101, -0.0649 - 0.023, -0.0169)
-    # sMCL A1 3000 / 0.045; PMC A1 MCLp 2500 / 0.03, springs in series over bone.
+    # sMCL A1 3000 / 0.045; PMC A1 MCLp 2500 / 0.03, springs in series over bone. Reference
+    # strains of these and of the capsule, LCL and OPL below: the A1/A2 value shifted by the
+    # corridor calibration (docs/validation/natural_rederivation.md), the A1 value in comments.
     ligs.append(_ligament(build, "sMCL", "sMCL", "femur", mcl_f, "tibia", mcl_t, k=3000.0,
-                          eps_r=0.045, fibres=3, spread_m=0.005,
+                          eps_r=0.065, fibres=3, spread_m=0.005,   # A1 0.045
                           wrap=["femur_medial_condyle"], via_nodes=2))
     ligs.append(_ligament(build, "PMC", "PMC", "femur", [-0.008, 0.038, 0.012], "tibia",
-                          [-0.020, 0.030, j - 0.012], k=2500.0, eps_r=0.03, fibres=3,
+                          [-0.020, 0.030, j - 0.012], k=2500.0, eps_r=0.029, fibres=3,   # A1 0.03
                           spread_m=0.004, wrap=["femur_medial_condyle"], via_nodes=2))
     # Posterior capsule A1 pCAP 4000 / 0.036 split medial/lateral, seven sets each
     # spread across the condyle, wrapping the posterior condyles.
@@ -490,21 +513,21 @@ def _natural_specimen(dims: KneeDimensions) -> tuple[dict, _Build]:
         ys = sign * dims.condyle_y_m + np.linspace(-0.010, 0.010, 7)
         ligs.append(_ligament(
             build, f"PCAP_{side}", "PCAP", "femur", [-0.015, sign * dims.condyle_y_m, 0.026],
-            "tibia", [-0.026, sign * dims.condyle_y_m, j - 0.012], k=2000.0, eps_r=0.036,
+            "tibia", [-0.026, sign * dims.condyle_y_m, j - 0.012], k=2000.0, eps_r=0.075,   # A1 0.036
             fibres=7, origin_points=[[-0.015, y, 0.026] for y in ys],
             insertion_points=[[-0.026, y, j - 0.012] for y in ys],
             wrap=["femur_posterior_condyles"], via_nodes=2))
     lcl_f = _opensim(-0.0012, 0.0047, 0.0360)
     lcl_t = _opensim(-0.0129, -0.0507 - 0.005, 0.0451)
     ligs.append(_ligament(build, "LCL", "LCL", "femur", lcl_f, "tibia", lcl_t, k=2400.0,
-                          eps_r=0.06, fibres=3, spread_m=0.002))
+                          eps_r=0.032, fibres=3, spread_m=0.002))   # A1 0.06
     ligs.append(_ligament(build, "PFL", "PFL", "femur", _opensim(0.0014, -0.0045, 0.0349),
                           "tibia", _opensim(-0.0224, -0.0404, 0.0370), k=2200.0, eps_r=-0.08,
                           fibres=3, spread_m=0.002))
     # OPL: A2 2000 / 0.0705; semimembranosus insertion (posteromedial tibia) to the
     # posterolateral femoral condyle.
     ligs.append(_ligament(build, "OPL", "OPL", "tibia", [-0.026, 0.020, j - 0.014], "femur",
-                          [-0.014, -0.022, 0.024], k=2000.0, eps_r=0.0705, fibres=3,
+                          [-0.014, -0.022, 0.024], k=2000.0, eps_r=0.035, fibres=3,   # A2 0.0705
                           spread_m=0.003))
     # Menisci (ch. 4 after Li 1999): two springs in series A-P (one via node riding
     # on the condyle) and one M-L spring, per meniscus. No stiffness in METHODS:

@@ -206,6 +206,8 @@ class BundleSpec:
     origin_m, insertion_m : (n_fibres, 3) float64, m, specimen (= body) frame
     linear_stiffness_n_per_strain : float, whole bundle
     reference_strain : float or None; slack_length_m : float or None (exactly one)
+    recruitment_length_m : (n_fibres,) float64 or None, m: the fibres' lengths at which they have
+        ``reference_strain`` (default: their lengths at the reference pose)
     transition_strain : float
     damping_coefficient_n_s_per_strain : float
     wrap : tuple of surface names, in path order
@@ -226,6 +228,7 @@ class BundleSpec:
     via_nodes: int = 0
     bundle: str = ""
     representation: str = "spring"
+    recruitment_length_m: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -1033,8 +1036,10 @@ def build_ligament_model_from_bundles(bundles: Sequence, surfaces=(), *,
             fib["t"].append(b.transition_strain)
             fib["c"].append(b.damping_coefficient_n_s_per_strain / n)
             fib["lref"].append(l_ref)
+            recruitment = getattr(b, "recruitment_length_m", None)
+            l_strain_ref = l_ref if recruitment is None else float(recruitment[f])
             fib["l0"].append(b.slack_length_m if b.slack_length_m is not None
-                             else l_ref / (1.0 + b.reference_strain))
+                             else l_strain_ref / (1.0 + b.reference_strain))
     n_f = len(fib["bundle"])
     i64 = lambda x: np.ascontiguousarray(np.array(x, dtype=np.int64).reshape(-1))  # noqa: E731
     f64 = lambda x, shape=(-1,): np.ascontiguousarray(  # noqa: E731

@@ -927,7 +927,8 @@ def apply_overrides(specimen: Specimen, overrides: Mapping[str, Any]) -> Specime
                 if key == "reference_strain_delta":
                     ch["reference_strain"] = eps + d
                 else:
-                    length = float(np.mean(current[m].reference_length_m))
+                    rec = current[m].recruitment_length_m
+                    length = float(np.mean(current[m].reference_length_m if rec is None else rec))
                     slack = length / (1.0 + eps) + d
                     if not slack > 0:
                         raise OverrideError(f"overrides.{where}.{key}: slack length of {m} would be {slack} m")

@@ -74,7 +74,8 @@ _LIGAMENT_KEYS = {"name": True, "bundle": True, "representation": True, "fibres"
                   "origin": True, "insertion": True, "spread_m": False,
                   "linear_stiffness": True, "reference_strain": False,
                   "slack_length": False, "transition_strain": False,
-                  "damping_coefficient": False, "wrap": False, "via_nodes": False}
+                  "damping_coefficient": False, "wrap": False, "via_nodes": False,
+                  "recruitment_lengths_m": False}
 _ATTACH_KEYS = {"body": True, "point_m": False, "points_m": False}
 _WRAP_KEYS = {"name": True, "body": True, "type": True, "centre_m": True, "axis": False,
               "radius_m": False, "radii_m": False, "axes": False}
@@ -154,8 +155,11 @@ class Ligament:
     ----------
     origin_m, insertion_m : (n_fibres, 3) float64, m, specimen frame
     linear_stiffness_n_per_strain : float, N per unit strain, whole bundle
-    reference_strain : float or None, strain at the reference pose
+    reference_strain : float or None, strain at the reference pose, or at the fibres'
+        recruitment lengths when ``recruitment_length_m`` is given
     slack_length_m : float or None, m (exactly one of the two is set)
+    recruitment_length_m : (n_fibres,) float64 or None, m: per fibre, the length at which it
+        has ``reference_strain`` (default: its length at the reference pose)
     transition_strain : float, strain where the toe region ends (2 eps_l)
     damping_coefficient_n_s_per_strain : float, N s per unit strain rate
     wrap : tuple of wrapping-surface names, in order
@@ -176,6 +180,7 @@ class Ligament:
     damping_coefficient_n_s_per_strain: float
     wrap: tuple[str, ...]
     via_nodes: int
+    recruitment_length_m: np.ndarray | None = None
 
     @property
     def n_fibres(self) -> int:
@@ -964,6 +969,23 @@ def _load_ligaments(check: _Checker, raw, bodies, wraps) -> list[Ligament]:
             slack = check.plausible(slack, f"{field}.slack_length", PLAUSIBLE["slack_length"], "m",
                                     "a knee ligament's length (millimetres?)")
             ok = slack is not None
+        recruitment = None
+        if "recruitment_lengths_m" in entry:
+            if not has_ref:
+                check.add(f"{field}.recruitment_lengths_m", "needs reference_strain (the strain the fibres have "
+                                                           "at these lengths), not slack_length")
+                ok = False
+            elif n_fibres is not None:
+                recruitment = check.array(entry["recruitment_lengths_m"], f"{field}.recruitment_lengths_m",
+                                          (n_fibres,))
+                if recruitment is not None and not np.all(recruitment > 0):
+                    check.add(f"{field}.recruitment_lengths_m", "must all be > 0 (m)")
+                    recruitment = None
+                elif recruitment is not None and np.any(recruitment > PLAUSIBLE["slack_length"]):
+                    check.add(f"{field}.recruitment_lengths_m", f"a length above {PLAUSIBLE['slack_length']} m: "
+                                                               "a knee ligament's length (millimetres?)")
+                    recruitment = None
+                ok = ok and recruitment is not None
         transition = check.number(entry.get("transition_strain", DEFAULT_TRANSITION_STRAIN),
                                   f"{field}.transition_strain", positive=True)
         damping = check.number(entry.get("damping_coefficient",
@@ -1014,7 +1036,8 @@ def _load_ligaments(check: _Checker, raw, bodies, wraps) -> list[Ligament]:
             origin_body=o_body, origin_m=origin, insertion_body=i_body,
             insertion_m=insertion, linear_stiffness_n_per_strain=stiffness,
             reference_strain=ref, slack_length_m=slack, transition_strain=transition,
-            damping_coefficient_n_s_per_strain=damping, wrap=wrap, via_nodes=via))
+            damping_coefficient_n_s_per_strain=damping, wrap=wrap, via_nodes=via,
+            recruitment_length_m=recruitment))
     return ligaments
 
 

@@ -84,10 +84,11 @@ ligaments:
     - [0.0209103, -0.0016799, -0.0189795]
     - [0.0104355, 0.0072715, -0.0188552]
     - [0.0108303, -0.0019655, -0.0183436]
-  linear_stiffness: 4920.0
-  reference_strain: -0.11
+  linear_stiffness: 9810.0
+  reference_strain: -0.028
   transition_strain: 0.06
   damping_coefficient: 0.003
+  recruitment_lengths_m: [0.038947, 0.031126, 0.03115, 0.025849]
 - name: plACL
   bundle: ACL
   representation: spring
@@ -107,9 +108,10 @@ ligaments:
     - [0.0073099, -0.0009398, -0.0177204]
     - [0.0072395, -0.0065929, -0.0200876]
   linear_stiffness: 4920.0
-  reference_strain: -0.03
+  reference_strain: -0.08
   transition_strain: 0.06
   damping_coefficient: 0.003
+  recruitment_lengths_m: [0.028375, 0.030918, 0.027999, 0.022139]
 - name: alPCL
   bundle: PCL
   representation: spring
@@ -129,9 +131,10 @@ ligaments:
     - [-0.0272877, 0.0020176, -0.0292]
     - [-0.0272305, -0.0050514, -0.0292]
   linear_stiffness: 4500.0
-  reference_strain: -0.02
+  reference_strain: -0.04
   transition_strain: 0.06
   damping_coefficient: 0.003
+  recruitment_lengths_m: [0.039851, 0.046982, 0.050404, 0.056476]
 - name: pmPCL
   bundle: PCL
   representation: spring
@@ -151,9 +154,10 @@ ligaments:
     - [-0.0271258, 0.008061, -0.0319]
     - [-0.0272959, 0.0010938, -0.0319]
   linear_stiffness: 1500.0
-  reference_strain: -0.09
+  reference_strain: -0.04
   transition_strain: 0.06
   damping_coefficient: 0.003
+  recruitment_lengths_m: [0.043249, 0.047755, 0.055163, 0.059874]
 - name: sMCL
   bundle: sMCL
   representation: spring
@@ -171,7 +175,7 @@ ligaments:
     - [0.0057895, 0.0194252, -0.0888173]
     - [0.0137819, 0.0177986, -0.0877619]
   linear_stiffness: 3000.0
-  reference_strain: 0.045
+  reference_strain: 0.065
   transition_strain: 0.06
   damping_coefficient: 0.003
   wrap: [femur_medial_condyle]
@@ -193,7 +197,7 @@ ligaments:
     - [-0.0252688, 0.0271237, -0.0315231]
     - [-0.0221688, 0.0336373, -0.0326646]
   linear_stiffness: 2500.0
-  reference_strain: 0.03
+  reference_strain: 0.029
   transition_strain: 0.06
   damping_coefficient: 0.003
   wrap: [femur_medial_condyle]
@@ -223,7 +227,7 @@ ligaments:
     - [-0.0249649, 0.0289955, -0.0326133]
     - [-0.0243858, 0.0321937, -0.0326133]
   linear_stiffness: 2000.0
-  reference_strain: 0.036
+  reference_strain: 0.075
   transition_strain: 0.06
   damping_coefficient: 0.003
   wrap: [femur_posterior_condyles]
@@ -253,7 +257,7 @@ ligaments:
     - [-0.026623, -0.0158842, -0.0326133]
     - [-0.0268786, -0.0125635, -0.0326133]
   linear_stiffness: 2000.0
-  reference_strain: 0.036
+  reference_strain: 0.075
   transition_strain: 0.06
   damping_coefficient: 0.003
   wrap: [femur_posterior_condyles]
@@ -275,7 +279,7 @@ ligaments:
     - [-0.0140217, -0.0453842, -0.0547996]
     - [-0.0130135, -0.0447582, -0.0557586]
   linear_stiffness: 2400.0
-  reference_strain: 0.06
+  reference_strain: 0.032
   transition_strain: 0.06
   damping_coefficient: 0.003
 - name: PFL
@@ -315,7 +319,7 @@ ligaments:
     - [-0.0117481, -0.0224346, 0.0232319]
     - [-0.0116245, -0.0230353, 0.0227996]
   linear_stiffness: 2000.0
-  reference_strain: 0.0705
+  reference_strain: 0.035
   transition_strain: 0.06
   damping_coefficient: 0.003
 - name: MEN_medial_AP
