@@ -25,14 +25,19 @@ START_TIMEOUT_S = 900.0   # a first start after a fresh set-up compiles the numb
 LIVELINESS_BOUND_S = 15.0  # lease 1 s; generous for a loaded 2-core machine, a hang is minutes
 
 
-def _start_rig(launch):
-    rig = launch("kks_rig", "composed_rig", "--ros-args", "-p", "specimen:=ps_tka")
-    experiment = launch("kks_rig", "experiment_node", "--ros-args", "-p", "specimen:=ps_tka")
+def _wait_joined(rig) -> None:
+    """Until the composed rig has loaded and its five controllers joined the lockstep."""
     rig.wait_for_output("loaded", timeout_s=START_TIMEOUT_S)
     deadline = time.monotonic() + 120.0
     while rig.output().count("joined lockstep") < 5:
         assert time.monotonic() < deadline and rig.popen.poll() is None, rig.output()[-3000:]
         time.sleep(0.05)
+
+
+def _start_rig(launch):
+    rig = launch("kks_rig", "composed_rig", "--ros-args", "-p", "specimen:=ps_tka")
+    experiment = launch("kks_rig", "experiment_node", "--ros-args", "-p", "specimen:=ps_tka")
+    _wait_joined(rig)
     experiment.wait_for_output("ready", timeout_s=120.0)
     return rig, experiment
 
@@ -80,11 +85,7 @@ def test_solver_killed_mid_run_ends_the_goal_naming_the_solver_and_the_lab_runs_
 
     # a solver started again is found again: the next goal runs (and is canceled)
     rig = launch("kks_rig", "composed_rig", "--ros-args", "-p", "specimen:=ps_tka")
-    rig.wait_for_output("loaded", timeout_s=START_TIMEOUT_S)
-    deadline = time.monotonic() + 120.0
-    while rig.output().count("joined lockstep") < 5:
-        assert time.monotonic() < deadline and rig.popen.poll() is None, rig.output()[-3000:]
-        time.sleep(0.05)
+    _wait_joined(rig)
     experiment.wait_for_output("the solver is back", timeout_s=60.0)
     handle, result, feedback = _send(graph, client)
     graph.spin_until(lambda: any(fb.sim_time_s > 0.2 for fb in feedback) or result.done(), 300.0, "the new run")

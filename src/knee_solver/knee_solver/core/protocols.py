@@ -566,6 +566,34 @@ def _response(model, kind: str) -> float:
     return float(getattr(tf, LOAD_KINDS[kind][1])[0])
 
 
+def settle_kwargs(settle: SettleSettings) -> dict:
+    """``KneeModel.settle`` keyword arguments of a protocol's settle settings."""
+    return dict(force_tol_n=settle.force_tol_n, moment_tol_nm=settle.moment_tol_nm,
+                kinetic_energy_tol_j=settle.kinetic_energy_tol_j, max_iterations=settle.max_iterations,
+                check_every=settle.check_every, method=settle.method, stall_increments=settle.stall_increments,
+                newton_approach_force_n=settle.newton_approach_force_n,
+                newton_approach_moment_nm=settle.newton_approach_moment_nm)
+
+
+def settle_unloaded(model, protocol: LaxityProtocol, angle_rad: float):
+    """Reset ``model``, flex it to ``angle_rad`` (in the protocol's approach steps) and settle it there
+    under the protocol's compression with no other load; returns the last settle's result."""
+    st = protocol.settle
+    kw = settle_kwargs(st)
+    modes = dict(protocol.modes)
+    hip = _hip_command_n(model, protocol)
+    model.reset()
+    if st.approach_step_rad is not None:
+        start = float(model.tibiofemoral().flexion_rad[0])
+        n_steps = int(math.ceil(abs(angle_rad - start) / st.approach_step_rad - 1e-9))
+        for k in range(1, n_steps):
+            model.settle(modes=modes, loads={"hip_is": hip},
+                         hold_flexion_rad=start + (angle_rad - start) * k / n_steps,
+                         **dict(kw, force_tol_n=APPROACH_FORCE_TOL_N, moment_tol_nm=APPROACH_MOMENT_TOL_NM,
+                                kinetic_energy_tol_j=math.inf, method="relaxation"))
+    return model.settle(modes=modes, loads={"hip_is": hip}, hold_flexion_rad=angle_rad, **kw)
+
+
 def run_laxity(model, protocol: LaxityProtocol, *,
                progress: Callable[[LaxityStep], bool | None] | None = None) -> list[LaxityCurveResult]:
     """Run every test of ``protocol`` on ``model`` (quasi-static, ``KneeModel.settle``).
@@ -585,26 +613,14 @@ def run_laxity(model, protocol: LaxityProtocol, *,
     list of LaxityCurveResult
         Ordered by flexion angle, then by the protocol's test order.
     """
-    st = protocol.settle
-    kw = dict(force_tol_n=st.force_tol_n, moment_tol_nm=st.moment_tol_nm,
-              kinetic_energy_tol_j=st.kinetic_energy_tol_j, max_iterations=st.max_iterations,
-              check_every=st.check_every, method=st.method, stall_increments=st.stall_increments,
-              newton_approach_force_n=st.newton_approach_force_n, newton_approach_moment_nm=st.newton_approach_moment_nm)
+    kw = settle_kwargs(protocol.settle)
     modes = dict(protocol.modes)
     hip = _hip_command_n(model, protocol)
     angles = sorted({a for t in protocol.tests for a in protocol.angles(t)})
     curves: list[LaxityCurveResult] = []
     for angle in angles:
         tests = [t for t in protocol.tests if any(abs(a - angle) < 1e-12 for a in protocol.angles(t))]
-        model.reset()
-        if st.approach_step_rad is not None:
-            start = float(model.tibiofemoral().flexion_rad[0])
-            n_steps = int(math.ceil(abs(angle - start) / st.approach_step_rad - 1e-9))
-            for k in range(1, n_steps):
-                model.settle(modes=modes, loads={"hip_is": hip}, hold_flexion_rad=start + (angle - start) * k / n_steps,
-                             **dict(kw, force_tol_n=APPROACH_FORCE_TOL_N, moment_tol_nm=APPROACH_MOMENT_TOL_NM,
-                                    kinetic_energy_tol_j=math.inf, method="relaxation"))
-        base = model.settle(modes=modes, loads={"hip_is": hip}, hold_flexion_rad=angle, **kw)
+        base = settle_unloaded(model, protocol, angle)
         snap = _Snapshot(model)
         for test in tests:
             ref = _response(model, test.load_kind)

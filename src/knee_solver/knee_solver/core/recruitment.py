@@ -67,24 +67,10 @@ def passive_fibre_lengths(specimen, *, angles_deg: Sequence[float] = PASSIVE_ANG
 
     protocol = _passive_protocol(angles_deg, compression_n)
     model = pr.build_laxity_model(specimen, protocol)
-    st = protocol.settle
-    kw = dict(force_tol_n=st.force_tol_n, moment_tol_nm=st.moment_tol_nm, kinetic_energy_tol_j=st.kinetic_energy_tol_j,
-              max_iterations=st.max_iterations, check_every=st.check_every, method=st.method,
-              stall_increments=st.stall_increments, newton_approach_force_n=st.newton_approach_force_n,
-              newton_approach_moment_nm=st.newton_approach_moment_nm)
-    hip = pr.hip_command_n(model, protocol.compression_n)
-    modes = dict(protocol.modes)
     lengths, converged = [], []
     names = None
     for angle in (math.radians(a) for a in angles_deg):
-        model.reset()
-        start = float(model.tibiofemoral().flexion_rad[0])
-        n_steps = int(math.ceil(abs(angle - start) / st.approach_step_rad - 1e-9))
-        for k in range(1, n_steps):
-            model.settle(modes=modes, loads={"hip_is": hip}, hold_flexion_rad=start + (angle - start) * k / n_steps,
-                         **dict(kw, force_tol_n=pr.APPROACH_FORCE_TOL_N, moment_tol_nm=pr.APPROACH_MOMENT_TOL_NM,
-                                kinetic_energy_tol_j=math.inf, method="relaxation"))
-        result = model.settle(modes=modes, loads={"hip_is": hip}, hold_flexion_rad=angle, **kw)
+        result = pr.settle_unloaded(model, protocol, angle)
         out = model.outputs()["ligaments"]
         names = tuple(out["fibre_names"])
         lengths.append(np.asarray(out["length_m"], dtype=np.float64).copy())
