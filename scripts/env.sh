@@ -18,6 +18,12 @@ COLCON_CURRENT_PREFIX="$_kneesim_root/install" . "$_kneesim_root/install/setup.s
 [ -n "$_kneesim_nounset" ] && set -u
 unset _kneesim_nounset
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# Safe defaults on a shared network: discovery stays on this machine, and each user gets a
+# DDS domain of their own (1-100 from the user id), so two users' rigs never see each other's
+# nodes or take each other's goals. To run one lab across machines, export
+# ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET and the same ROS_DOMAIN_ID on each before sourcing this.
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $(id -u) % 100 + 1 ))}"
 # Service replies wait up to 5 s for a slowly discovered client (see the file).
 export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_kneesim_root/config/fastdds_profiles.xml}"
 unset _kneesim_root

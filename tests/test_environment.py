@@ -37,3 +37,27 @@ def test_fast_dds_parses_the_profiles_without_error():
                           env=dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(PROFILE)))
     assert proc.returncode == 0, proc.stderr
     assert "XMLPARSER" not in proc.stderr + proc.stdout, proc.stderr
+
+
+def test_env_sh_keeps_discovery_on_this_machine_and_gives_each_user_a_domain():
+    script = (f"source {ROOT / 'scripts' / 'env.sh'} >/dev/null && "
+              "printf '%s %s' \"$ROS_AUTOMATIC_DISCOVERY_RANGE\" \"$ROS_DOMAIN_ID\"")
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")}
+    ours = subprocess.run(["bash", "-c", script], env=env, capture_output=True, text=True, timeout=60)
+    assert ours.stdout == f"LOCALHOST {os.getuid() % 100 + 1}", ours.stderr
+    theirs = subprocess.run(["bash", "-c", script],
+                            env=dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET", ROS_DOMAIN_ID="42"),
+                            capture_output=True, text=True, timeout=60)
+    assert theirs.stdout == "SUBNET 42", theirs.stderr
+
+
+def test_a_killed_node_leaves_the_graph_within_seconds():
+    # a dead participant's readers stay matched until its lease runs out (Fast DDS default
+    # 20 s); a restarted rig's schedule waits on their acknowledgements meanwhile
+    root = ET.parse(PROFILE).getroot()
+    participant = root.find("f:profiles/f:participant[@is_default_profile='true']", NS)
+    assert participant is not None, f"{PROFILE}: no default participant profile"
+    config = participant.find("f:rtps/f:builtin/f:discovery_config", NS)
+    lease_s = int(config.find("f:leaseDuration/f:sec", NS).text)
+    announce_s = int(config.find("f:leaseAnnouncement/f:sec", NS).text)
+    assert lease_s <= 5 and lease_s >= 4 * announce_s

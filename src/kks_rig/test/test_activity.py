@@ -231,3 +231,17 @@ def test_unknown_bundled_name_lists_the_known_ones():
 def test_parse_activity_rejects_a_non_mapping():
     with pytest.raises(ActivityError, match="<top>"):
         parse_activity(["not", "a", "mapping"], source="x.yaml")
+
+
+def test_only_bundled_names_and_profiles_on_the_activity_path_may_be_run(tmp_path):
+    from kks_rig.core.activity import activity_path_problem
+
+    inside = tmp_path / "lab" / "my_bend.yaml"
+    assert activity_path_problem("deep_knee_bend", [tmp_path / "lab"]) is None
+    assert activity_path_problem(str(inside), [tmp_path / "lab"]) is None
+    assert activity_path_problem(str(tmp_path / "lab" / "sub" / "x.csv"), [tmp_path / "lab"]) is None
+    outside = activity_path_problem("/etc/passwd", [tmp_path / "lab"])
+    assert outside is not None and "not a bundled activity name" in outside
+    escape = activity_path_problem(str(tmp_path / "lab" / ".." / "other.yaml"), [tmp_path / "lab"])
+    assert escape is not None and "outside the activity path" in escape and "activity_path parameter" in escape
+    assert "empty" in activity_path_problem("", [tmp_path])

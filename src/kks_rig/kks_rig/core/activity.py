@@ -43,8 +43,9 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 import pathlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
@@ -59,6 +60,7 @@ __all__ = [
     "TARGETS",
     "MIRRORED_CHANNELS",
     "ActivityError",
+    "activity_path_problem",
     "Waveform",
     "Constant",
     "Haversine",
@@ -540,6 +542,29 @@ def bundled_activity_path(name: str) -> pathlib.Path:
             return path
     known = sorted(p.stem for p in root.iterdir() if p.suffix in (".yaml", ".csv")) if root.is_dir() else []
     raise FileNotFoundError(f"no bundled activity {name!r} in {root}; known: {known}")
+
+
+def activity_path_problem(name: str, allowed_dirs: Sequence[str | pathlib.Path]) -> str | None:
+    """Why a goal may not run ``name``, or None: a bundled activity name, or a ``.yaml`` / ``.csv``
+    profile inside one of ``allowed_dirs`` (the operator's activity path).
+
+    The operator services take names from any node of the graph; a path outside the activity
+    path (``/etc/passwd``) is refused before it is opened, so no file's contents reach a result.
+    """
+    path = pathlib.Path(name)
+    if not name:
+        return "activity: empty name"
+    if not path.suffix and len(path.parts) == 1 and not path.exists():
+        return None   # a bundled name: load_activity resolves it or names the known ones
+    if path.suffix.lower() not in (".yaml", ".yml", ".csv"):
+        return (f"activity '{name}': not a bundled activity name, and not a .yaml or .csv profile")
+    resolved = path.resolve()
+    roots = [pathlib.Path(d).resolve() for d in allowed_dirs]
+    if not any(resolved.is_relative_to(root) for root in roots):
+        return (f"activity '{name}': {resolved} is outside the activity path "
+                f"({os.pathsep.join(str(r) for r in roots)}); put the profile there or set the "
+                f"experiment node's activity_path parameter")
+    return None
 
 
 def load_activity(path_or_name: str | pathlib.Path, **csv_options) -> ActivityProfile:

@@ -53,7 +53,7 @@ from knee_solver.revision import git_revision
 from knee_solver.ros.liveliness import LEASE_S, LivelinessWatch, with_liveliness
 from knee_solver.ros.spin import lockstep_executor, spin_until_shutdown
 
-from ..core.activity import ActivityError, load_activity
+from ..core.activity import ActivityError, activity_path_problem, load_activity
 from ..core.flexion_loop import (TARGET_NAME, FlexionLoopConfigError, load_flexion_loop_gains,
                                  measured_knee_flexion_from_encoders)
 from ..core.run_monitor import RunMonitor
@@ -103,12 +103,18 @@ class ExperimentNode(Node):
         d("controller_config", "", ParameterDescriptor(
             description="Controller YAML the quadriceps controller runs (its flexion_loop section; "
                         "empty = kks_rig/config/controllers.yaml)", read_only=True))
+        d("activity_path", "", ParameterDescriptor(
+            description="Directories (separated by the OS path separator) whose .yaml/.csv activity files a goal "
+                        "may name; bundled names are always allowed; empty = the node's working directory",
+            read_only=True))
         d("feedback_period_s", 0.2, ParameterDescriptor(description="Wall time between feedback messages [s]",
                                                         read_only=True))
         self.specimen = self.get_parameter("specimen").value
         self.rig_config = self.get_parameter("rig_config").value
         self.bag_dir = Path(self.get_parameter("bag_dir").value)
         self.feedback_period_s = float(self.get_parameter("feedback_period_s").value)
+        self.activity_dirs = [p for p in str(self.get_parameter("activity_path").value).split(os.pathsep) if p] \
+            or [os.getcwd()]
         self.record_topics = tuple(self.get_parameter("record_topics").value)
         # the flexion the rig measures needs the mounting flexion of the controllers' file
         self.flexion_at_mounting_rad = load_flexion_loop_gains(
@@ -237,6 +243,9 @@ class ExperimentNode(Node):
 
     def _execute(self, goal_handle) -> RunActivity.Result:
         goal = goal_handle.request
+        refused = activity_path_problem(goal.activity or "deep_knee_bend", self.activity_dirs)
+        if refused:
+            return self._fail(goal_handle, refused)
         try:
             profile = load_activity(goal.activity or "deep_knee_bend").with_cycles(max(1, goal.cycles or 1))
         except (ActivityError, OSError) as exc:

@@ -132,6 +132,11 @@ def main(argv=None) -> int:
         processes.append(Process("optotrak", ["ros2", "run", "kks_rig", "optotrak_node", *ros_args,
                                               "-p", f"seed:={args.seed}"], log_dir))
         experiment_args = [*ros_args, "-p", f"bag_dir:={bag.parent}", *controller_args, *rig_args]
+        if Path(args.activity).suffix:
+            # the profile the operator named on this command line is on the experiment node's
+            # activity path (the node refuses files outside it, from any other sender)
+            here = Path.cwd()
+            experiment_args += ["-p", f"activity_path:={here}{os.pathsep}{Path(args.activity).resolve().parent}"]
         if args.record_topics:
             experiment_args += ["-p", "record_topics:=[" + ",".join(f"'{t}'" for t in args.record_topics) + "]"]
         experiment = Process("experiment", ["ros2", "run", "kks_rig", "experiment_node", *experiment_args], log_dir)
