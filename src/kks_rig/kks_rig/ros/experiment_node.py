@@ -139,7 +139,7 @@ class ExperimentNode(Node):
         # their own that main() spins on the C++ events executor in a thread of its own: on
         # the multi-threaded executor the action needs, they cost this node 40 % of a core.
         self.monitor_node = Node(f"{self.get_name()}_monitor")
-        self.solver_watch = LivelinessWatch("/kks/rig_state")
+        self.solver_watch = LivelinessWatch()
         self.monitor_node.create_subscription(
             RigState, "/kks/rig_state", self.rig_state_callback, with_liveliness(LOCKSTEP_QOS),
             event_callbacks=SubscriptionEventCallbacks(liveliness=self.solver_liveliness_callback))
@@ -181,11 +181,10 @@ class ExperimentNode(Node):
 
     def solver_liveliness_callback(self, info) -> None:
         """The solver's writer of /kks/rig_state came or went (DDS liveliness)."""
-        was_lost = self.solver_watch.lost
-        self.solver_watch.on_change(info)
-        if self.solver_watch.lost and not was_lost:
+        change = self.solver_watch.on_change(info)
+        if change == "lost":
             self.get_logger().error(f"the solver is gone: /kks/rig_state has had no live writer for {LEASE_S:.1f} s")
-        elif was_lost and not self.solver_watch.lost:
+        elif change == "back":
             with self.lock:   # what the old solver said is no longer the rig's state
                 self.latest_rig = None
                 self.latest_kinematics = None

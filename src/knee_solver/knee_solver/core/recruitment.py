@@ -26,7 +26,6 @@ prints the lengths (mm) for the specimen's current reference strains.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import pathlib
 import sys

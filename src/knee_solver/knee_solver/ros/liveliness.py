@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import copy
 import threading
-import time
-from collections.abc import Callable
 
 from rclpy.duration import Duration
 from rclpy.qos import LivelinessPolicy, QoSProfile
@@ -38,32 +36,31 @@ def with_liveliness(qos: QoSProfile, lease_s: float = LEASE_S) -> QoSProfile:
 class LivelinessWatch:
     """Whether a topic still has a live writer, from a subscription's liveliness events.
 
-    ``on_change(info)`` as the subscription's ``SubscriptionEventCallbacks(liveliness=...)``.
-    A topic never seen alive is not reported lost: ``lost`` is true only after the writer
-    count went from one or more to none. ``notify`` (optional) is called on every change,
-    e.g. to wake a waiting loop.
+    Call :meth:`on_change` from the subscription's ``SubscriptionEventCallbacks(liveliness=...)``.
+    A topic never seen alive is not lost: ``lost`` is true only after the live-writer count
+    went from one or more to none, and false again once a writer is back.
     """
 
-    def __init__(self, topic: str, notify: Callable[[], None] | None = None):
-        self.topic = topic
-        self._notify = notify
+    def __init__(self):
         self._lock = threading.Lock()
-        self.alive_count = 0
-        self.ever_alive = False
-        self.lost_at_monotonic_s: float | None = None
+        self._alive_count = 0
+        self._ever_alive = False
 
-    def on_change(self, info) -> None:
+    def _lost(self) -> bool:
+        return self._ever_alive and self._alive_count == 0
+
+    def on_change(self, info) -> str | None:
+        """Take one liveliness event; returns ``'lost'`` or ``'back'`` when it changed ``lost``, else None."""
         with self._lock:
-            self.alive_count = int(info.alive_count)
-            if self.alive_count > 0:
-                self.ever_alive = True
-                self.lost_at_monotonic_s = None
-            elif self.ever_alive and self.lost_at_monotonic_s is None:
-                self.lost_at_monotonic_s = time.monotonic()
-        if self._notify is not None:
-            self._notify()
+            was_lost = self._lost()
+            self._alive_count = int(info.alive_count)
+            self._ever_alive = self._ever_alive or self._alive_count > 0
+            now_lost = self._lost()
+        if now_lost != was_lost:
+            return "lost" if now_lost else "back"
+        return None
 
     @property
     def lost(self) -> bool:
         with self._lock:
-            return self.ever_alive and self.alive_count == 0
+            return self._lost()
